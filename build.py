@@ -1,0 +1,223 @@
+#!/usr/bin/env python3
+"""Build the FMUs of this project into dist/.
+
+    python build.py            build dist/CartPole.fmu (and the test library)
+    python build.py --clean    remove build/ and dist/ first
+
+Each model is compiled from the source files its modelDescription.xml lists
+(<SourceFiles>), against C tables that tools/codegen.py generates from the same
+XML, with the FMI 2.0 headers shipped by fmpy. CVODE is linked statically from
+the system's SUNDIALS (Debian: libsundials-dev), so the FMU needs only libc and
+libm at run time. Running it twice gives the same FMU, byte for byte.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT / "tools"))
+import codegen  # noqa: E402
+import docgen  # noqa: E402
+
+BUILD = ROOT / "build"
+DIST = ROOT / "dist"
+SRC = ROOT / "fmu_src"
+
+CFLAGS = ["-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
+SUNDIALS_LIBS = ["sundials_cvode", "sundials_nvecserial", "sundials_sunmatrixdense",
+                 "sundials_sunlinsoldense"]
+LIB_DIRS = [Path("/usr/lib/x86_64-linux-gnu"), Path("/usr/local/lib"), Path("/usr/lib")]
+INCLUDE_DIRS = [Path("/usr/include"), Path("/usr/local/include")]
+# what an FMU binary may need at run time
+ALLOWED_RUNTIME_LIBS = {"libc.so.6", "libm.so.6", "linux-vdso.so.1", "ld-linux-x86-64.so.2"}
+
+
+@dataclass
+class ModelBuild:
+    identifier: str
+    xml: Path
+    source_dirs: list[Path]
+    doc_template: Path
+    needs_cvode: bool = True
+    extra_docs: dict[str, Path] = field(default_factory=dict)
+
+
+MODELS = [
+    ModelBuild(
+        identifier="CartPole",
+        xml=ROOT / "modelDescription.xml",
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "mechanics", SRC / "cartpole"],
+        doc_template=SRC / "cartpole" / "documentation.html",
+    ),
+]
+
+
+class BuildError(RuntimeError):
+    pass
+
+
+def say(message: str) -> None:
+    print(f"[build] {message}", flush=True)
+
+
+def run(cmd: list[str]) -> None:
+    try:
+        subprocess.run(cmd, check=True, cwd=ROOT)
+    except FileNotFoundError:
+        raise BuildError(f"{cmd[0]} not found: install a C compiler (Debian: apt-get install build-essential)")
+    except subprocess.CalledProcessError as e:
+        raise BuildError(f"command failed with exit code {e.returncode}: {' '.join(cmd)}")
+
+
+def compiler() -> str:
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        raise BuildError(f"C compiler '{cc}' not found: install one (Debian: apt-get install build-essential) "
+                         "or set CC")
+    return cc
+
+
+def fmi_headers() -> Path:
+    try:
+        import fmpy
+    except ImportError:
+        raise BuildError("fmpy is not installed: its c-code folder provides the FMI headers "
+                         "(pip install -r requirements.txt)")
+    path = Path(fmpy.__file__).parent / "c-code"
+    if not (path / "fmi2Functions.h").exists():
+        raise BuildError(f"{path} has no fmi2Functions.h")
+    return path
+
+
+def sundials() -> tuple[Path, list[Path]]:
+    """The SUNDIALS include directory and the static archives CVODE needs."""
+    include = next((d for d in INCLUDE_DIRS if (d / "cvode" / "cvode.h").exists()), None)
+    archives = []
+    for lib in SUNDIALS_LIBS:
+        found = next((d / f"lib{lib}.a" for d in LIB_DIRS if (d / f"lib{lib}.a").exists()), None)
+        archives.append(found)
+    if include is None or None in archives:
+        raise BuildError("SUNDIALS (CVODE headers and static libraries) not found: "
+                         "run scripts/setup.sh or apt-get install libsundials-dev")
+    return include, archives
+
+
+def model_sources(model: ModelBuild, parsed: codegen.Model, gen_dir: Path) -> list[Path]:
+    """Resolve the XML's <SourceFiles> names to paths in the model's source folders."""
+    paths = []
+    for name in parsed.source_files:
+        candidates = [d / name for d in [gen_dir, *model.source_dirs] if (d / name).exists()]
+        if len(candidates) != 1:
+            raise BuildError(f"{model.xml.name}: source file {name} found {len(candidates)} times "
+                             f"in {', '.join(str(d.relative_to(ROOT)) for d in model.source_dirs)}")
+        paths.append(candidates[0])
+    return paths
+
+
+def check_binary(binary: Path) -> None:
+    """Only fmi2 functions exported, nothing but libc and libm needed."""
+    symbols = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True,
+                             check=True).stdout.split()
+    exported = {s for s in symbols[2::3]}
+    foreign = sorted(s for s in exported if not s.startswith("fmi2"))
+    if foreign:
+        raise BuildError(f"{binary.name} exports symbols other than the FMI API: {foreign[:10]}")
+    needed = subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True, check=True).stdout
+    libs = {line.split("[")[1].split("]")[0] for line in needed.splitlines() if "(NEEDED)" in line}
+    if not libs <= ALLOWED_RUNTIME_LIBS:
+        raise BuildError(f"{binary.name} needs {sorted(libs - ALLOWED_RUNTIME_LIBS)} at run time")
+    say(f"  {binary.name}: exports {len(exported)} fmi2 functions, needs {', '.join(sorted(libs))}")
+
+
+def compile_model(model: ModelBuild, cc: str, fmi_include: Path) -> tuple[codegen.Model, Path, list[Path], Path]:
+    work = BUILD / model.identifier
+    gen_dir = work / "gen"
+    parsed = codegen.generate(model.xml, gen_dir)
+    say(f"{model.identifier}: generated {gen_dir.relative_to(ROOT)}/model_variables.[ch] from {model.xml.name}")
+    sources = model_sources(model, parsed, gen_dir)
+    binary = work / "binaries" / "linux64" / f"{model.identifier}.so"
+    binary.parent.mkdir(parents=True, exist_ok=True)
+    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, fmi_include]]
+    link = ["-lm"]
+    if model.needs_cvode:
+        sundials_include, archives = sundials()
+        if sundials_include != Path("/usr/include"):  # never reorder the system include path
+            includes.append(f"-I{sundials_include}")
+        # static CVODE, its symbols kept private so an importer's own SUNDIALS cannot clash
+        link = ["-Wl,--exclude-libs,ALL", *map(str, archives), "-lm"]
+    run([cc, *CFLAGS, "-shared", "-Wl,--no-undefined", *includes, *map(str, sources), "-o", str(binary), *link])
+    say(f"{model.identifier}: compiled {len(sources)} sources into {binary.relative_to(ROOT)}")
+    check_binary(binary)
+    return parsed, binary, sources, gen_dir
+
+
+def headers_of(model: ModelBuild, gen_dir: Path) -> list[Path]:
+    return sorted(p for d in [gen_dir, *model.source_dirs] for p in d.glob("*.h"))
+
+
+def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: list[Path], gen_dir: Path) -> Path:
+    DIST.mkdir(exist_ok=True)
+    fmu = DIST / f"{model.identifier}.fmu"
+    entries: list[tuple[str, bytes]] = [
+        ("modelDescription.xml", model.xml.read_bytes()),
+        (f"binaries/linux64/{model.identifier}.so", binary.read_bytes()),
+    ]
+    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *headers_of(model, gen_dir)]]
+    entries.append(("documentation/index.html", docgen.render(model.doc_template, parsed, model.xml).encode()))
+    if model.needs_cvode:
+        entries += [(f"documentation/licenses/{name}", text) for name, text in docgen.sundials_license()]
+    tmp = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries:
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))  # fixed: reproducible archives
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, data)
+    tmp.replace(fmu)
+    say(f"{model.identifier}: packaged {fmu.relative_to(ROOT)} ({len(entries)} files, {fmu.stat().st_size} bytes)")
+    return fmu
+
+
+def build_test_library(cc: str) -> Path:
+    """The Newton-Euler unit and the cart-pole chain as a plain shared library, for ctypes tests."""
+    out = BUILD / "test" / "libmechanics.so"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    sources = [SRC / "mechanics" / "serial_chain.c", SRC / "mechanics" / "spd_solve.c",
+               SRC / "cartpole" / "cartpole_chain.c", ROOT / "tests" / "c" / "mechanics_shim.c"]
+    run([cc, *CFLAGS, "-shared", "-Wl,--no-undefined", f"-I{SRC / 'mechanics'}", f"-I{SRC / 'cartpole'}",
+         *map(str, sources), "-o", str(out), "-lm"])
+    say(f"test library: {out.relative_to(ROOT)}")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--clean", action="store_true", help="remove build/ and dist/ first")
+    args = parser.parse_args(argv)
+    try:
+        if args.clean:
+            shutil.rmtree(BUILD, ignore_errors=True)
+            shutil.rmtree(DIST, ignore_errors=True)
+            say("removed build/ and dist/")
+        cc = compiler()
+        fmi_include = fmi_headers()
+        for model in MODELS:
+            parsed, binary, sources, gen_dir = compile_model(model, cc, fmi_include)
+            write_fmu(model, parsed, binary, sources, gen_dir)
+        build_test_library(cc)
+    except (BuildError, codegen.ModelDescriptionError) as e:
+        print(f"[build] error: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

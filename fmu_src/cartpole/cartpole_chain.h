@@ -1,0 +1,16 @@
+/* The cart-pole as a two-joint serial chain (SPEC.md): a prismatic cart joint and a
+ * revolute hinge carrying a point mass at the tip of a massless rod. */
+#ifndef CARTPOLE_CHAIN_H
+#define CARTPOLE_CHAIN_H
+
+#include "serial_chain.h"
+
+typedef struct {
+    double m1, m2, l, g, fp, fa;
+} CartPoleParameters;
+
+/* Build the chain: joint 0 slides the cart along y1, joint 1 turns the pole about
+ * z2 = z1 with q2 = 0 upright, gravity along -x0 ("x1 is up"). */
+void cartpole_build_chain(const CartPoleParameters *p, SerialChain *chain);
+
+#endif

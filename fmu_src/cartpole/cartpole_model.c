@@ -1,0 +1,94 @@
+/* CartPole: the model hooks of the FMU (see fmu_model.h). Parameters become a
+ * Newton-Euler chain; derivatives and outputs come from it. */
+#include <math.h>
+
+#include "cartpole_chain.h"
+#include "fmu_model.h"
+#include "model_variables.h"
+
+typedef struct {
+    SerialChain chain;
+    SerialChainData data;
+} CartPoleWorkspace;
+
+const size_t model_workspace_size = sizeof(CartPoleWorkspace);
+
+/* A parameter must be finite and at least (or, if strict, above) its bound. */
+static bool check(FmuInstance *log, const char *name, double value, double bound, bool strict,
+                  const char *meaning) {
+    if (isfinite(value) && (strict ? value > bound : value >= bound)) return true;
+    fmu_log_error(log, "parameter %s = %g is invalid: %s must be finite and %s %g", name, value, meaning,
+                  strict ? ">" : ">=", bound);
+    return false;
+}
+
+bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
+    CartPoleWorkspace *w = workspace;
+    const double *r = values->real;
+    /* each check runs, so that every invalid parameter is reported */
+    bool ok = check(log, "m1", r[VR_m1], 0.0, true, "the cart mass");
+    ok &= check(log, "m2", r[VR_m2], 0.0, true, "the tip mass");
+    ok &= check(log, "l", r[VR_l], 0.0, true, "the rod length");
+    ok &= check(log, "fp", r[VR_fp], 0.0, false, "the rail friction");
+    ok &= check(log, "fa", r[VR_fa], 0.0, false, "the hinge friction");
+    if (!isfinite(r[VR_g])) {
+        fmu_log_error(log, "parameter g = %g is invalid: gravity must be finite", r[VR_g]);
+        ok = false;
+    }
+    if (!(r[VR_rtol] > 0.0 && r[VR_rtol] < 1.0)) {
+        fmu_log_error(log, "parameter rtol = %g is invalid: the relative tolerance must lie in (0, 1)",
+                      r[VR_rtol]);
+        ok = false;
+    }
+    if (!ok) return false;
+
+    const CartPoleParameters p = {r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa]};
+    cartpole_build_chain(&p, &w->chain);
+    return true;
+}
+
+bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
+    CartPoleWorkspace *w = workspace;
+    double *r = values->real;
+    const double q[2] = {r[VR_q1], r[VR_q2]};
+    const double qd[2] = {r[VR_qd1], r[VR_qd2]};
+    const double tau[2] = {r[VR_tau1], r[VR_tau2]};
+    double qdd[2];
+
+    if (!sc_forward_dynamics(&w->chain, &w->data, q, qd, tau, qdd)) {
+        fmu_log_error(log, "the mass matrix is not positive definite at q2 = %g", q[1]);
+        return false;
+    }
+    double tip[3];
+    const double tip_in_pole[3] = {r[VR_l], 0.0, 0.0};
+    sc_point_position(&w->chain, &w->data, 1, tip_in_pole, tip);
+
+    r[VR_der_q1] = qd[0];
+    r[VR_der_q2] = qd[1];
+    r[VR_der_qd1] = qdd[0];
+    r[VR_der_qd2] = qdd[1];
+    r[VR_E] = sc_energy(&w->chain, &w->data, qd);
+    r[VR_tip_x] = tip[2];   /* along the rail, z0 */
+    r[VR_tip_y] = tip[0];   /* height above the pivot, x0 */
+
+    /* huge but finite states can still overflow: say so rather than return NaN */
+    static const unsigned calculated[] = {VR_der_qd1, VR_der_qd2, VR_E, VR_tip_x, VR_tip_y};
+    for (size_t k = 0; k < sizeof calculated / sizeof calculated[0]; k++) {
+        if (!isfinite(r[calculated[k]])) {
+            fmu_log_error(log, "the result is not finite (q1 = %g, q2 = %g, qd1 = %g, qd2 = %g, tau1 = %g, tau2 = %g)",
+                          q[0], q[1], qd[0], qd[1], tau[0], tau[1]);
+            return false;
+        }
+    }
+    return true;
+}
+
+bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log) {
+    /* purely continuous: CVODE has done the step */
+    (void)workspace;
+    (void)values;
+    (void)t;
+    (void)h;
+    (void)log;
+    return true;
+}

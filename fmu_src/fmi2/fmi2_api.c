@@ -1,0 +1,704 @@
+/* The FMI 2.0 API (Model Exchange and Co-Simulation) over the framework core.
+ *
+ * Every function first checks its instance pointer and the life-cycle state
+ * against the mask of states in which FMI 2.0 allows the call (one table below);
+ * a refused call returns fmi2Error with a message naming the function and leaves
+ * the instance unchanged. A failure of the model itself (invalid parameters, a
+ * failed integration step) moves the instance to the error state, from which only
+ * getters, fmi2Reset and fmi2FreeInstance are accepted. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "fmu_instance.h"
+
+/* ---- where each call is allowed (FMI 2.0 state machines, sections 3.2.3 and 4.2.4) ---- */
+
+#define ANY_LIVE_STATE                                                                            \
+    (FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE |   \
+     FMU_STEP_COMPLETE | FMU_STEP_FAILED | FMU_STEP_CANCELED | FMU_TERMINATED | FMU_ERROR)
+#define AFTER_INSTANTIATION (ANY_LIVE_STATE & ~FMU_INSTANTIATED)
+
+#define MASK_fmi2SetDebugLogging ANY_LIVE_STATE
+#define MASK_fmi2SetupExperiment FMU_INSTANTIATED
+#define MASK_fmi2EnterInitializationMode FMU_INSTANTIATED
+#define MASK_fmi2ExitInitializationMode FMU_INITIALIZATION_MODE
+#define MASK_fmi2Terminate (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE | FMU_STEP_COMPLETE | FMU_STEP_FAILED)
+#define MASK_fmi2Reset ANY_LIVE_STATE
+#define MASK_fmi2GetReal AFTER_INSTANTIATION
+#define MASK_fmi2GetInteger AFTER_INSTANTIATION
+#define MASK_fmi2GetBoolean AFTER_INSTANTIATION
+#define MASK_fmi2GetString AFTER_INSTANTIATION
+#define MASK_fmi2SetReal                                                                          \
+    (FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE |   \
+     FMU_STEP_COMPLETE)
+#define MASK_fmi2SetInteger (FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_STEP_COMPLETE)
+#define MASK_fmi2SetBoolean MASK_fmi2SetInteger
+#define MASK_fmi2SetString MASK_fmi2SetInteger
+#define MASK_fmi2GetFMUstate ANY_LIVE_STATE
+#define MASK_fmi2SetFMUstate ANY_LIVE_STATE
+#define MASK_fmi2FreeFMUstate ANY_LIVE_STATE
+#define MASK_fmi2SerializedFMUstateSize ANY_LIVE_STATE
+#define MASK_fmi2SerializeFMUstate ANY_LIVE_STATE
+#define MASK_fmi2DeSerializeFMUstate ANY_LIVE_STATE
+#define MASK_fmi2GetDirectionalDerivative AFTER_INSTANTIATION
+#define MASK_fmi2EnterEventMode (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE)
+#define MASK_fmi2NewDiscreteStates FMU_EVENT_MODE
+#define MASK_fmi2EnterContinuousTimeMode FMU_EVENT_MODE
+#define MASK_fmi2CompletedIntegratorStep FMU_CONTINUOUS_TIME_MODE
+#define MASK_fmi2SetTime (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE)
+#define MASK_fmi2SetContinuousStates FMU_CONTINUOUS_TIME_MODE
+#define MASK_fmi2GetDerivatives                                                                   \
+    (FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE | FMU_TERMINATED | FMU_ERROR)
+#define MASK_fmi2GetEventIndicators MASK_fmi2GetDerivatives
+#define MASK_fmi2GetContinuousStates MASK_fmi2GetDerivatives
+#define MASK_fmi2GetNominalsOfContinuousStates                                                    \
+    (FMU_INSTANTIATED | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE | FMU_TERMINATED | FMU_ERROR)
+#define MASK_fmi2SetRealInputDerivatives (FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_STEP_COMPLETE)
+#define MASK_fmi2GetRealOutputDerivatives                                                         \
+    (FMU_STEP_COMPLETE | FMU_STEP_FAILED | FMU_STEP_CANCELED | FMU_TERMINATED | FMU_ERROR)
+#define MASK_fmi2DoStep FMU_STEP_COMPLETE
+#define MASK_fmi2CancelStep FMU_STEP_CANCELED
+#define MASK_fmi2GetStatus (FMU_STEP_COMPLETE | FMU_STEP_FAILED | FMU_STEP_CANCELED | FMU_TERMINATED)
+#define MASK_fmi2GetRealStatus MASK_fmi2GetStatus
+#define MASK_fmi2GetIntegerStatus MASK_fmi2GetStatus
+#define MASK_fmi2GetBooleanStatus MASK_fmi2GetStatus
+#define MASK_fmi2GetStringStatus MASK_fmi2GetStatus
+
+/* Functions of one interface type only. */
+#define ME_ONLY 1
+#define CS_ONLY 2
+
+/* Enter an API function: resolve the instance, name the call, check the state.
+ * Returns fmi2Error from the caller when the call is not allowed. */
+#define BEGIN(function, only)                                                                     \
+    FmuInstance *inst = (FmuInstance *)c;                                                          \
+    if (!inst) return fmi2Error;                                                                   \
+    inst->call = #function;                                                                        \
+    if (!allowed(inst, MASK_##function, only)) return fmi2Error;
+
+static bool allowed(FmuInstance *inst, unsigned mask, int only) {
+    if (only == ME_ONLY && inst->co_simulation) {
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
+        return false;
+    }
+    if (only == CS_ONLY && !inst->co_simulation) {
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
+        return false;
+    }
+    if (!(inst->state & mask)) {
+        fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s",
+                inst->state == FMU_INSTANTIATED         ? "the instantiated state"
+                : inst->state == FMU_INITIALIZATION_MODE ? "initialization mode"
+                : inst->state == FMU_EVENT_MODE          ? "event mode"
+                : inst->state == FMU_CONTINUOUS_TIME_MODE ? "continuous-time mode"
+                : inst->state == FMU_STEP_COMPLETE       ? "the step-complete state"
+                : inst->state == FMU_TERMINATED          ? "the terminated state"
+                : inst->state == FMU_ERROR               ? "the error state (call fmi2Reset or fmi2FreeInstance)"
+                                                         : "this state");
+        return false;
+    }
+    return true;
+}
+
+/* A failure of the model: the simulation cannot go on with this instance. */
+static fmi2Status model_failed(FmuInstance *inst) {
+    inst->state = FMU_ERROR;
+    return fmi2Error;
+}
+
+static fmi2Status unsupported(FmuInstance *inst, const char *what) {
+    fmu_log(inst, FMU_LOG_ERROR, "not supported: %s", what);
+    return fmi2Error;
+}
+
+/* ---- logging ---- */
+
+typedef struct {
+    fmi2CallbackFunctions callbacks;
+} Fmi2Environment;
+
+static void fmi2_log_sink(void *env, const char *instance_name, FmuLogLevel level,
+                          const char *category, const char *message) {
+    const fmi2CallbackFunctions *cb = env;
+    if (!cb->logger) return;
+    fmi2Status status = level == FMU_LOG_ERROR ? fmi2Error : level == FMU_LOG_WARNING ? fmi2Warning : fmi2OK;
+    /* pass the message as an argument: it may contain '%' */
+    cb->logger(cb->componentEnvironment, instance_name, status, category, "%s", message);
+}
+
+/* ---- inquiry, creation, destruction ---- */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[]) {
+    BEGIN(fmi2SetDebugLogging, 0)
+    if (nCategories > 0 && !categories) {
+        fmu_log(inst, FMU_LOG_ERROR, "categories is NULL but nCategories = %zu", nCategories);
+        return fmi2Error;
+    }
+    for (size_t k = 0; k < nCategories; k++) {
+        if (!categories[k] || !fmu_enable_log_category(inst, categories[k], true)) {
+            fmu_log(inst, FMU_LOG_ERROR, "unknown log category \"%s\"", categories[k] ? categories[k] : "(NULL)");
+            return fmi2Error;
+        }
+    }
+    inst->logging_on = loggingOn != fmi2False;
+    if (nCategories == 0) {
+        for (size_t k = 0; k < inst->info->n_log_categories; k++)
+            fmu_enable_log_category(inst, inst->info->log_categories[k], true);
+    } else {
+        /* only the listed categories */
+        for (size_t k = 0; k < inst->info->n_log_categories; k++) {
+            bool listed = false;
+            for (size_t j = 0; j < nCategories; j++)
+                listed = listed || strcmp(categories[j], inst->info->log_categories[k]) == 0;
+            fmu_enable_log_category(inst, inst->info->log_categories[k], listed);
+        }
+    }
+    return fmi2OK;
+}
+
+/* Log through the importer's logger before an instance exists. */
+static void log_without_instance(const fmi2CallbackFunctions *functions, fmi2String instanceName,
+                                 const char *message) {
+    if (functions && functions->logger)
+        functions->logger(functions->componentEnvironment, instanceName ? instanceName : "?",
+                          fmi2Error, "logStatusError", "fmi2Instantiate: %s", message);
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn) {
+    const FmuModelInfo *info = &fmu_model_info;
+    (void)fmuResourceLocation;
+    (void)visible;
+    if (!functions || !functions->allocateMemory || !functions->freeMemory) {
+        log_without_instance(functions, instanceName, "the callback functions or their memory allocators are NULL");
+        return NULL;
+    }
+    if (!instanceName || !instanceName[0]) {
+        log_without_instance(functions, instanceName, "instanceName must be a non-empty string");
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, info->guid) != 0) {
+        char message[256];
+        snprintf(message, sizeof message, "GUID \"%s\" does not match this FMU's \"%s\"",
+                 fmuGUID ? fmuGUID : "(NULL)", info->guid);
+        log_without_instance(functions, instanceName, message);
+        return NULL;
+    }
+    if ((fmuType == fmi2ModelExchange && !info->model_exchange) ||
+        (fmuType == fmi2CoSimulation && !info->co_simulation) ||
+        (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation)) {
+        log_without_instance(functions, instanceName, "this FMU does not provide the requested interface type");
+        return NULL;
+    }
+
+    /* the callbacks live in the instance's own memory: the importer's struct may be temporary */
+    Fmi2Environment *env = functions->allocateMemory(1, sizeof *env);
+    if (!env) {
+        log_without_instance(functions, instanceName, "out of memory");
+        return NULL;
+    }
+    env->callbacks = *functions;
+    FmuAllocator allocator = {functions->allocateMemory, functions->freeMemory};
+    FmuInstance *inst = fmu_instance_new(instanceName, fmuType == fmi2CoSimulation, allocator,
+                                         fmi2_log_sink, &env->callbacks, loggingOn != fmi2False);
+    if (!inst) {
+        functions->freeMemory(env);
+        log_without_instance(functions, instanceName, "out of memory");
+        return NULL;
+    }
+    inst->call = "fmi2Instantiate";
+    fmu_log(inst, FMU_LOG_CALL, "instance of %s created for %s", info->model_identifier,
+            inst->co_simulation ? "Co-Simulation" : "Model Exchange");
+    return inst;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    FmuInstance *inst = (FmuInstance *)c;
+    if (!inst) return;
+    inst->call = "fmi2FreeInstance";
+    if (!allowed(inst, ANY_LIVE_STATE, 0)) return;
+    void (*release)(void *) = inst->allocator.release;
+    Fmi2Environment *env = inst->log_env;
+    fmu_instance_free(inst);
+    release(env);
+}
+
+/* ---- initialization, termination, reset ---- */
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    BEGIN(fmi2SetupExperiment, 0)
+    if (!isfinite(startTime)) {
+        fmu_log(inst, FMU_LOG_ERROR, "startTime = %g is not finite", startTime);
+        return fmi2Error;
+    }
+    if (stopTimeDefined && (!isfinite(stopTime) || stopTime < startTime)) {
+        fmu_log(inst, FMU_LOG_ERROR, "stopTime = %g must be finite and >= startTime = %g", stopTime, startTime);
+        return fmi2Error;
+    }
+    if (toleranceDefined && !(tolerance > 0.0 && tolerance < 1.0)) {
+        fmu_log(inst, FMU_LOG_ERROR, "tolerance = %g must lie in (0, 1)", tolerance);
+        return fmi2Error;
+    }
+    inst->tolerance_defined = toleranceDefined != fmi2False;
+    inst->tolerance = tolerance;
+    inst->start_time = inst->time = startTime;
+    inst->stop_time_defined = stopTimeDefined != fmi2False;
+    inst->stop_time = stopTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    BEGIN(fmi2EnterInitializationMode, 0)
+    inst->state = FMU_INITIALIZATION_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    BEGIN(fmi2ExitInitializationMode, 0)
+    if (!fmu_update(inst)) return model_failed(inst);
+    inst->last_successful_time = inst->time;
+    inst->state = inst->co_simulation ? FMU_STEP_COMPLETE : FMU_EVENT_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    BEGIN(fmi2Terminate, 0)
+    inst->state = FMU_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    BEGIN(fmi2Reset, 0)
+    fmu_instance_reset(inst);
+    return fmi2OK;
+}
+
+/* ---- getting and setting values ---- */
+
+/* May variable v be written in the instance's current state? (FMI 2.0, 3.2.3 / 4.2.4) */
+static bool settable(const FmuInstance *inst, const FmuVariable *v) {
+    const bool input = v->causality == FMU_INPUT;
+    const bool has_start = v->initial == FMU_EXACT || v->initial == FMU_APPROX || input ||
+                           (v->causality == FMU_PARAMETER && v->initial == FMU_INITIAL_NONE);
+    if (v->variability == FMU_CONSTANT) return false;
+    switch (inst->state) {
+    case FMU_INSTANTIATED:
+    case FMU_INITIALIZATION_MODE: return has_start;
+    case FMU_EVENT_MODE:
+    case FMU_STEP_COMPLETE: return input || (v->causality == FMU_PARAMETER && v->variability == FMU_TUNABLE);
+    case FMU_CONTINUOUS_TIME_MODE: return input && v->variability == FMU_CONTINUOUS;
+    default: return false;
+    }
+}
+
+static const char *causality_name(FmuCausality causality) {
+    static const char *const names[] = {"parameter", "calculatedParameter", "input", "output",
+                                        "local", "independent"};
+    return names[causality];
+}
+
+static const char *variability_name(FmuVariability variability) {
+    static const char *const names[] = {"constant", "fixed", "tunable", "discrete", "continuous"};
+    return names[variability];
+}
+
+static const char *type_name(FmuType type) {
+    return type == FMU_REAL ? "Real" : type == FMU_INTEGER ? "Integer" : "Boolean";
+}
+
+/* Resolve and check all value references before anything is read or written, so a
+ * refused call changes nothing. */
+static bool check_references(FmuInstance *inst, FmuType type, const fmi2ValueReference vr[],
+                             size_t nvr, const void *values, bool for_setting) {
+    if (nvr == 0) return true;
+    if (!vr || !values) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL with nvr = %zu", !vr ? "vr" : "value", nvr);
+        return false;
+    }
+    for (size_t k = 0; k < nvr; k++) {
+        const FmuVariable *v = fmu_variable(inst, type, vr[k]);
+        if (!v) {
+            fmu_log(inst, FMU_LOG_ERROR, "unknown %s value reference %u", type_name(type), vr[k]);
+            return false;
+        }
+        if (for_setting && !settable(inst, v)) {
+            fmu_log(inst, FMU_LOG_ERROR, "variable %s (vr %u, causality %s, variability %s) cannot be set in this state",
+                    v->name, vr[k], causality_name(v->causality), variability_name(v->variability));
+            return false;
+        }
+    }
+    return true;
+}
+
+/* Values that depend on others are brought up to date before they are read. */
+static fmi2Status update_for_reading(FmuInstance *inst) {
+    if (inst->state == FMU_ERROR || inst->state == FMU_TERMINATED) return fmi2OK;
+    return fmu_update(inst) ? fmi2OK : model_failed(inst);
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    BEGIN(fmi2GetReal, 0)
+    if (!check_references(inst, FMU_REAL, vr, nvr, value, false)) return fmi2Error;
+    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) value[k] = inst->values.real[vr[k]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
+    BEGIN(fmi2GetInteger, 0)
+    if (!check_references(inst, FMU_INTEGER, vr, nvr, value, false)) return fmi2Error;
+    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) value[k] = inst->values.integer[vr[k]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
+    BEGIN(fmi2GetBoolean, 0)
+    if (!check_references(inst, FMU_BOOLEAN, vr, nvr, value, false)) return fmi2Error;
+    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) value[k] = inst->values.boolean[vr[k]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    BEGIN(fmi2GetString, 0)
+    if (nvr == 0) return fmi2OK;
+    (void)value;
+    fmu_log(inst, FMU_LOG_ERROR, "unknown String value reference %u: this FMU has no String variables",
+            vr ? vr[0] : 0u);
+    return fmi2Error;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
+    BEGIN(fmi2SetReal, 0)
+    if (!check_references(inst, FMU_REAL, vr, nvr, value, true)) return fmi2Error;
+    /* inputs and states must be finite at once; parameters are judged as a whole in
+     * fmi2ExitInitializationMode, where their relations are known */
+    for (size_t k = 0; k < nvr; k++) {
+        const FmuVariable *v = fmu_variable(inst, FMU_REAL, vr[k]);
+        if (v->causality != FMU_PARAMETER && !isfinite(value[k])) {
+            fmu_log(inst, FMU_LOG_ERROR, "%s = %g refused: the value must be finite", v->name, value[k]);
+            return fmi2Error;
+        }
+    }
+    for (size_t k = 0; k < nvr; k++) {
+        inst->values.real[vr[k]] = value[k];
+        fmu_touch(inst, fmu_variable(inst, FMU_REAL, vr[k]));
+    }
+    /* a tunable parameter changed after initialization takes effect now */
+    if ((inst->state & (FMU_EVENT_MODE | FMU_STEP_COMPLETE)) && inst->parameters_dirty)
+        if (!fmu_update(inst)) return model_failed(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
+    BEGIN(fmi2SetInteger, 0)
+    if (!check_references(inst, FMU_INTEGER, vr, nvr, value, true)) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) {
+        inst->values.integer[vr[k]] = value[k];
+        fmu_touch(inst, fmu_variable(inst, FMU_INTEGER, vr[k]));
+    }
+    if ((inst->state & (FMU_EVENT_MODE | FMU_STEP_COMPLETE)) && inst->parameters_dirty)
+        if (!fmu_update(inst)) return model_failed(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
+    BEGIN(fmi2SetBoolean, 0)
+    if (!check_references(inst, FMU_BOOLEAN, vr, nvr, value, true)) return fmi2Error;
+    for (size_t k = 0; k < nvr; k++) {
+        inst->values.boolean[vr[k]] = value[k] != fmi2False;
+        fmu_touch(inst, fmu_variable(inst, FMU_BOOLEAN, vr[k]));
+    }
+    if ((inst->state & (FMU_EVENT_MODE | FMU_STEP_COMPLETE)) && inst->parameters_dirty)
+        if (!fmu_update(inst)) return model_failed(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    BEGIN(fmi2SetString, 0)
+    if (nvr == 0) return fmi2OK;
+    (void)value;
+    fmu_log(inst, FMU_LOG_ERROR, "unknown String value reference %u: this FMU has no String variables",
+            vr ? vr[0] : 0u);
+    return fmi2Error;
+}
+
+/* ---- FMU state and directional derivatives (optional capabilities not offered) ---- */
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2GetFMUstate, 0)
+    (void)FMUstate;
+    return unsupported(inst, "canGetAndSetFMUstate is false");
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    BEGIN(fmi2SetFMUstate, 0)
+    (void)FMUstate;
+    return unsupported(inst, "canGetAndSetFMUstate is false");
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2FreeFMUstate, 0)
+    (void)FMUstate;
+    return unsupported(inst, "canGetAndSetFMUstate is false");
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    BEGIN(fmi2SerializedFMUstateSize, 0)
+    (void)FMUstate;
+    (void)size;
+    return unsupported(inst, "canSerializeFMUstate is false");
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
+    BEGIN(fmi2SerializeFMUstate, 0)
+    (void)FMUstate;
+    (void)serializedState;
+    (void)size;
+    return unsupported(inst, "canSerializeFMUstate is false");
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate) {
+    BEGIN(fmi2DeSerializeFMUstate, 0)
+    (void)serializedState;
+    (void)size;
+    (void)FMUstate;
+    return unsupported(inst, "canSerializeFMUstate is false");
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    BEGIN(fmi2GetDirectionalDerivative, 0)
+    (void)vUnknown_ref;
+    (void)nUnknown;
+    (void)vKnown_ref;
+    (void)nKnown;
+    (void)dvKnown;
+    (void)dvUnknown;
+    return unsupported(inst, "providesDirectionalDerivative is false");
+}
+
+/* ---- Model Exchange ---- */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) {
+    BEGIN(fmi2EnterEventMode, ME_ONLY)
+    inst->state = FMU_EVENT_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
+    BEGIN(fmi2NewDiscreteStates, ME_ONLY)
+    if (!eventInfo) {
+        fmu_log(inst, FMU_LOG_ERROR, "eventInfo is NULL");
+        return fmi2Error;
+    }
+    /* no discrete states, no time or state events */
+    eventInfo->newDiscreteStatesNeeded = fmi2False;
+    eventInfo->terminateSimulation = fmi2False;
+    eventInfo->nominalsOfContinuousStatesChanged = fmi2False;
+    eventInfo->valuesOfContinuousStatesChanged = fmi2False;
+    eventInfo->nextEventTimeDefined = fmi2False;
+    eventInfo->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
+    BEGIN(fmi2EnterContinuousTimeMode, ME_ONLY)
+    inst->state = FMU_CONTINUOUS_TIME_MODE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
+    BEGIN(fmi2CompletedIntegratorStep, ME_ONLY)
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!enterEventMode || !terminateSimulation) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", !enterEventMode ? "enterEventMode" : "terminateSimulation");
+        return fmi2Error;
+    }
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
+    BEGIN(fmi2SetTime, ME_ONLY)
+    if (!isfinite(time)) {
+        fmu_log(inst, FMU_LOG_ERROR, "time = %g is not finite", time);
+        return fmi2Error;
+    }
+    inst->time = time;
+    inst->values_dirty = true;
+    return fmi2OK;
+}
+
+/* check a state-sized array argument */
+static bool state_array(FmuInstance *inst, const void *array, size_t n, const char *what) {
+    if (n != inst->info->n_states) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s has %zu elements, this model has %zu continuous states", what, n,
+                inst->info->n_states);
+        return false;
+    }
+    if (n > 0 && !array) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", what);
+        return false;
+    }
+    return true;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
+    BEGIN(fmi2SetContinuousStates, ME_ONLY)
+    if (!state_array(inst, x, nx, "x")) return fmi2Error;
+    const FmuModelInfo *info = inst->info;
+    for (size_t i = 0; i < nx; i++) {
+        if (!isfinite(x[i])) {
+            fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
+                    info->variables[info->state_vr[i]].name, x[i]);
+            return fmi2Error;
+        }
+    }
+    for (size_t i = 0; i < nx; i++) inst->values.real[info->state_vr[i]] = x[i];
+    inst->values_dirty = true;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
+    BEGIN(fmi2GetDerivatives, ME_ONLY)
+    if (!state_array(inst, derivatives, nx, "derivatives")) return fmi2Error;
+    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    for (size_t i = 0; i < nx; i++) derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
+    BEGIN(fmi2GetEventIndicators, ME_ONLY)
+    (void)eventIndicators;
+    if (ni != 0) {
+        fmu_log(inst, FMU_LOG_ERROR, "ni = %zu, but this model has no event indicators", ni);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
+    BEGIN(fmi2GetContinuousStates, ME_ONLY)
+    if (!state_array(inst, x, nx, "x")) return fmi2Error;
+    for (size_t i = 0; i < nx; i++) x[i] = inst->values.real[inst->info->state_vr[i]];
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
+    BEGIN(fmi2GetNominalsOfContinuousStates, ME_ONLY)
+    if (!state_array(inst, x_nominal, nx, "x_nominal")) return fmi2Error;
+    for (size_t i = 0; i < nx; i++) x_nominal[i] = inst->info->state_nominal[i];
+    return fmi2OK;
+}
+
+/* ---- Co-Simulation ---- */
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[]) {
+    BEGIN(fmi2SetRealInputDerivatives, CS_ONLY)
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
+    return unsupported(inst, "canInterpolateInputs is false");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[]) {
+    BEGIN(fmi2GetRealOutputDerivatives, CS_ONLY)
+    (void)vr;
+    (void)nvr;
+    (void)order;
+    (void)value;
+    return unsupported(inst, "maxOutputDerivativeOrder is 0");
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint) {
+    BEGIN(fmi2DoStep, CS_ONLY)
+    (void)noSetFMUStatePriorToCurrentCommunicationPoint;
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    /* the master's time must be ours, up to rounding of its own accumulation */
+    const double slack = 1e-9 * fmax(1.0, fabs(inst->time));
+    if (!isfinite(t) || fabs(t - inst->time) > slack) {
+        fmu_log(inst, FMU_LOG_ERROR, "currentCommunicationPoint = %.17g does not match the FMU's time %.17g",
+                t, inst->time);
+        return fmi2Error;
+    }
+    if (!(h > 0.0) || !isfinite(h)) {
+        fmu_log(inst, FMU_LOG_ERROR, "communicationStepSize = %g must be finite and > 0", h);
+        return fmi2Error;
+    }
+    if (inst->stop_time_defined && t + h > inst->stop_time + slack) {
+        fmu_log(inst, FMU_LOG_ERROR, "step to t = %.17g goes past stopTime = %.17g", t + h, inst->stop_time);
+        return fmi2Error;
+    }
+    inst->time = t;
+    if (!fmu_advance(inst, h)) return model_failed(inst);
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) {
+    BEGIN(fmi2CancelStep, CS_ONLY)
+    return unsupported(inst, "canRunAsynchronuously is false: there is no step to cancel");
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
+    BEGIN(fmi2GetStatus, CS_ONLY)
+    (void)s;
+    (void)value;
+    return unsupported(inst, "fmi2GetStatus: steps never run asynchronously");
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
+    BEGIN(fmi2GetRealStatus, CS_ONLY)
+    if (!value) {
+        fmu_log(inst, FMU_LOG_ERROR, "value is NULL");
+        return fmi2Error;
+    }
+    if (s != fmi2LastSuccessfulTime) return unsupported(inst, "only fmi2LastSuccessfulTime is a Real status");
+    *value = inst->last_successful_time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
+    BEGIN(fmi2GetIntegerStatus, CS_ONLY)
+    (void)s;
+    (void)value;
+    return unsupported(inst, "there is no Integer status");
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
+    BEGIN(fmi2GetBooleanStatus, CS_ONLY)
+    if (!value) {
+        fmu_log(inst, FMU_LOG_ERROR, "value is NULL");
+        return fmi2Error;
+    }
+    if (s != fmi2Terminated) return unsupported(inst, "only fmi2Terminated is a Boolean status");
+    /* this FMU never asks to end the simulation: a failed step is an error, not a discard */
+    *value = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    BEGIN(fmi2GetStringStatus, CS_ONLY)
+    (void)s;
+    (void)value;
+    return unsupported(inst, "there is no String status");
+}

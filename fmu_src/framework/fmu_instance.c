@@ -1,0 +1,220 @@
+#include "fmu_instance.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#define DEFAULT_RELATIVE_TOLERANCE 1e-6
+
+static const char *level_category(FmuLogLevel level) {
+    switch (level) {
+    case FMU_LOG_ERROR: return "logStatusError";
+    case FMU_LOG_WARNING: return "logStatusWarning";
+    case FMU_LOG_EVENT: return "logEvents";
+    default: return "logCalls";
+    }
+}
+
+static int category_index(const FmuModelInfo *info, const char *category) {
+    for (size_t k = 0; k < info->n_log_categories; k++)
+        if (strcmp(info->log_categories[k], category) == 0) return (int)k;
+    return -1;
+}
+
+static void vlog(FmuInstance *inst, FmuLogLevel level, const char *format, va_list args) {
+    if (!inst->log_sink) return;
+    const char *category = level_category(level);
+    if (level > FMU_LOG_WARNING) {
+        int k = category_index(inst->info, category);
+        if (!inst->logging_on || k < 0 || !(inst->log_categories & (1u << k))) return;
+    }
+    char message[1024];
+    int used = snprintf(message, sizeof message, "%s: ", inst->call ? inst->call : "FMU");
+    if (used < 0 || (size_t)used >= sizeof message) used = 0;
+    vsnprintf(message + used, sizeof message - (size_t)used, format, args);
+    inst->log_sink(inst->log_env, inst->name, level, category, message);
+}
+
+void fmu_log(FmuInstance *inst, FmuLogLevel level, const char *format, ...) {
+    va_list args;
+    va_start(args, format);
+    vlog(inst, level, format, args);
+    va_end(args);
+}
+
+void fmu_log_error(FmuInstance *inst, const char *format, ...) {
+    va_list args;
+    va_start(args, format);
+    vlog(inst, FMU_LOG_ERROR, format, args);
+    va_end(args);
+}
+
+bool fmu_enable_log_category(FmuInstance *inst, const char *category, bool on) {
+    int k = category_index(inst->info, category);
+    if (k < 0) return false;
+    if (on) inst->log_categories |= 1u << k;
+    else inst->log_categories &= ~(1u << k);
+    return true;
+}
+
+static void set_start_values(FmuInstance *inst) {
+    const FmuModelInfo *info = inst->info;
+    for (size_t k = 0; k < info->n_variables; k++) {
+        const FmuVariable *v = &info->variables[k];
+        switch (v->type) {
+        case FMU_REAL: inst->values.real[v->vr] = v->start; break;
+        case FMU_INTEGER: inst->values.integer[v->vr] = (int)v->start; break;
+        case FMU_BOOLEAN: inst->values.boolean[v->vr] = v->start != 0.0; break;
+        }
+    }
+}
+
+void fmu_instance_reset(FmuInstance *inst) {
+    set_start_values(inst);
+    memset(inst->workspace, 0, model_workspace_size);
+    inst->state = FMU_INSTANTIATED;
+    inst->time = inst->start_time = inst->stop_time = 0.0;
+    inst->stop_time_defined = inst->tolerance_defined = false;
+    inst->tolerance = 0.0;
+    inst->parameters_dirty = inst->values_dirty = true;
+    inst->last_successful_time = 0.0;
+}
+
+static void *allocate(FmuInstance *inst, size_t count, size_t size) {
+    /* the FMI allocators may refuse a zero-sized request */
+    return inst->allocator.allocate(count ? count : 1, size);
+}
+
+static bool ode_rhs(void *user, double t, const double *x, double *dx);
+
+FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator allocator,
+                              FmuLogSink sink, void *env, bool logging_on) {
+    const FmuModelInfo *info = &fmu_model_info;
+    FmuInstance *inst = allocator.allocate(1, sizeof *inst);
+    if (!inst) return NULL;
+    inst->info = info;
+    inst->allocator = allocator;
+    inst->co_simulation = co_simulation;
+    inst->log_sink = sink;
+    inst->log_env = env;
+    inst->logging_on = logging_on;
+    /* every declared category is on until the importer chooses (FMI 2.0, 2.1.5) */
+    inst->log_categories = info->n_log_categories >= 32 ? ~0u : (1u << info->n_log_categories) - 1u;
+
+    size_t name_length = strlen(name);
+    inst->name = allocate(inst, name_length + 1, 1);
+    inst->values.real = allocate(inst, info->n_real, sizeof(double));
+    inst->values.integer = allocate(inst, info->n_integer, sizeof(int));
+    inst->values.boolean = allocate(inst, info->n_boolean, sizeof(int));
+    inst->workspace = allocate(inst, model_workspace_size, 1);
+    inst->ode_x = allocate(inst, info->n_states, sizeof(double));
+    inst->ode_atol = allocate(inst, info->n_states, sizeof(double));
+    bool ok = inst->name && inst->values.real && inst->values.integer && inst->values.boolean &&
+              inst->workspace && inst->ode_x && inst->ode_atol;
+    if (ok && co_simulation && info->n_states > 0) {
+        inst->ode = ode_new(info->n_states, ode_rhs, inst);
+        ok = inst->ode != NULL;
+    }
+    if (!ok) {
+        fmu_instance_free(inst);
+        return NULL;
+    }
+    memcpy(inst->name, name, name_length + 1);
+    fmu_instance_reset(inst);
+    return inst;
+}
+
+void fmu_instance_free(FmuInstance *inst) {
+    if (!inst) return;
+    void (*release)(void *) = inst->allocator.release;
+    ode_free(inst->ode);
+    release(inst->ode_atol);
+    release(inst->ode_x);
+    release(inst->workspace);
+    release(inst->values.boolean);
+    release(inst->values.integer);
+    release(inst->values.real);
+    release(inst->name);
+    release(inst);
+}
+
+const FmuVariable *fmu_variable(const FmuInstance *inst, FmuType type, unsigned vr) {
+    /* codegen sorts the table by type, then value reference */
+    const FmuModelInfo *info = inst->info;
+    switch (type) {
+    case FMU_REAL: return vr < info->n_real ? &info->variables[vr] : NULL;
+    case FMU_INTEGER: return vr < info->n_integer ? &info->variables[info->n_real + vr] : NULL;
+    case FMU_BOOLEAN:
+        return vr < info->n_boolean ? &info->variables[info->n_real + info->n_integer + vr] : NULL;
+    }
+    return NULL;
+}
+
+void fmu_touch(FmuInstance *inst, const FmuVariable *v) {
+    if (v->causality == FMU_PARAMETER) inst->parameters_dirty = true;
+    inst->values_dirty = true;
+}
+
+bool fmu_update(FmuInstance *inst) {
+    if (inst->parameters_dirty) {
+        if (!model_apply_parameters(inst->workspace, &inst->values, inst)) return false;
+        inst->parameters_dirty = false;
+        inst->values_dirty = true;
+    }
+    if (inst->values_dirty) {
+        if (!model_calculate(inst->workspace, &inst->values, inst)) return false;
+        inst->values_dirty = false;
+    }
+    return true;
+}
+
+double fmu_relative_tolerance(const FmuInstance *inst) {
+    if (inst->tolerance_defined) return inst->tolerance;
+    if (inst->info->tolerance_vr >= 0) return inst->values.real[inst->info->tolerance_vr];
+    return DEFAULT_RELATIVE_TOLERANCE;
+}
+
+/* right-hand side for CVODE: the model's derivatives at state x */
+static bool ode_rhs(void *user, double t, const double *x, double *dx) {
+    FmuInstance *inst = user;
+    const FmuModelInfo *info = inst->info;
+    (void)t;
+    for (size_t i = 0; i < info->n_states; i++) inst->values.real[info->state_vr[i]] = x[i];
+    inst->values_dirty = true;
+    if (!fmu_update(inst)) return false;
+    for (size_t i = 0; i < info->n_states; i++) dx[i] = inst->values.real[info->derivative_vr[i]];
+    return true;
+}
+
+bool fmu_advance(FmuInstance *inst, double h) {
+    const FmuModelInfo *info = inst->info;
+    if (!fmu_update(inst)) return false;
+    if (info->n_states > 0) {
+        const double rtol = fmu_relative_tolerance(inst);
+        for (size_t i = 0; i < info->n_states; i++) {
+            inst->ode_x[i] = inst->values.real[info->state_vr[i]];
+            inst->ode_atol[i] = rtol * info->state_nominal[i];
+        }
+        char message[768];
+        if (!ode_integrate(inst->ode, inst->time, inst->time + h, inst->ode_x, rtol,
+                           inst->ode_atol, message, sizeof message)) {
+            /* the states stay at the start of the failed step */
+            for (size_t i = 0; i < info->n_states; i++)
+                inst->values.real[info->state_vr[i]] = inst->ode_x[i];
+            inst->values_dirty = true;
+            fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s",
+                    inst->time, h, message);
+            return false;
+        }
+        for (size_t i = 0; i < info->n_states; i++)
+            inst->values.real[info->state_vr[i]] = inst->ode_x[i];
+        inst->values_dirty = true;
+    }
+    if (!model_step(inst->workspace, &inst->values, inst->time, h, inst)) return false;
+    inst->values_dirty = true;
+    inst->time += h;
+    if (!fmu_update(inst)) return false;
+    inst->last_successful_time = inst->time;
+    return true;
+}

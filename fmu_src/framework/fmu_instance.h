@@ -1,0 +1,100 @@
+/* The FMI-version-independent part of an FMU instance: value storage, the life-cycle
+ * state, lazy evaluation of the model, logging and the Co-Simulation step.
+ * The FMI 2.0 layer (fmi2/) maps its API onto these functions. */
+#ifndef FMU_INSTANCE_H
+#define FMU_INSTANCE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+#include "fmu_model.h"
+#include "ode_cvode.h"
+
+/* life-cycle states, as bits so that each API function lists where it may be called */
+typedef enum {
+    FMU_INSTANTIATED = 1u << 0,
+    FMU_INITIALIZATION_MODE = 1u << 1,
+    FMU_EVENT_MODE = 1u << 2,
+    FMU_CONTINUOUS_TIME_MODE = 1u << 3,
+    FMU_STEP_COMPLETE = 1u << 4,
+    FMU_STEP_FAILED = 1u << 5,
+    FMU_STEP_CANCELED = 1u << 6,
+    FMU_TERMINATED = 1u << 7,
+    FMU_ERROR = 1u << 8,
+    FMU_FATAL = 1u << 9
+} FmuState;
+
+typedef enum { FMU_LOG_ERROR, FMU_LOG_WARNING, FMU_LOG_EVENT, FMU_LOG_CALL } FmuLogLevel;
+
+/* delivers one formatted message to the importer */
+typedef void (*FmuLogSink)(void *env, const char *instance_name, FmuLogLevel level,
+                           const char *category, const char *message);
+
+typedef struct {
+    void *(*allocate)(size_t count, size_t size);   /* zero-initialized, like calloc */
+    void (*release)(void *memory);
+} FmuAllocator;
+
+struct FmuInstance {
+    const FmuModelInfo *info;
+    char *name;
+    bool co_simulation;
+    FmuState state;
+    FmuValues values;
+    void *workspace;
+
+    double time, start_time, stop_time;
+    bool stop_time_defined;
+    bool tolerance_defined;
+    double tolerance;
+
+    bool parameters_dirty;   /* parameters changed since model_apply_parameters */
+    bool values_dirty;       /* anything changed since model_calculate */
+
+    const char *call;        /* API function being executed, prefixes every message */
+    FmuLogSink log_sink;
+    void *log_env;
+    bool logging_on;
+    unsigned log_categories; /* bit k: info->log_categories[k] is enabled */
+
+    FmuAllocator allocator;
+    OdeSolver *ode;          /* Co-Simulation with continuous states only */
+    double *ode_x, *ode_atol;
+    double last_successful_time;
+};
+
+/* NULL when memory cannot be had (the caller logs). */
+FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator allocator,
+                              FmuLogSink sink, void *env, bool logging_on);
+void fmu_instance_free(FmuInstance *instance);
+
+/* Back to the state right after instantiation: start values, no experiment. */
+void fmu_instance_reset(FmuInstance *instance);
+
+/* Log through the sink, prefixed with instance->call. Errors and warnings are always
+ * delivered; events and calls only when logging is on and their category enabled. */
+void fmu_log(FmuInstance *instance, FmuLogLevel level, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* Enable a category by name; false when the model does not declare it. */
+bool fmu_enable_log_category(FmuInstance *instance, const char *category, bool on);
+
+/* The variable of that type and value reference, or NULL. */
+const FmuVariable *fmu_variable(const FmuInstance *instance, FmuType type, unsigned vr);
+
+/* Record that a variable was written, so that dependent values are recomputed. */
+void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
+
+/* Bring every calculated variable up to date (applying changed parameters first). */
+bool fmu_update(FmuInstance *instance);
+
+/* Co-Simulation: advance from instance->time by h, integrating continuous states. */
+bool fmu_advance(FmuInstance *instance, double h);
+
+/* The relative tolerance in force: the importer's if it gave one, else `rtol`. */
+double fmu_relative_tolerance(const FmuInstance *instance);
+
+#endif

@@ -1,0 +1,90 @@
+/* The contract between a model and the FMI layers.
+ *
+ * A model provides two things. First, its variable table (FmuModelInfo), generated
+ * from its modelDescription.xml by tools/codegen.py, so names, value references and
+ * start values are typed once, in the XML. Second, four hooks with fixed names,
+ * written by hand in the model's C file. The FMI layers own the API, the state
+ * machine, logging, value storage and (for Co-Simulation with continuous states)
+ * the CVODE integration; a model only computes.
+ *
+ * Value references are dense per type: Real vr k is values->real[k], and likewise
+ * for Integer and Boolean (codegen refuses anything else).
+ */
+#ifndef FMU_MODEL_H
+#define FMU_MODEL_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+typedef enum { FMU_REAL, FMU_INTEGER, FMU_BOOLEAN } FmuType;
+typedef enum { FMU_PARAMETER, FMU_CALCULATED_PARAMETER, FMU_INPUT, FMU_OUTPUT, FMU_LOCAL,
+               FMU_INDEPENDENT } FmuCausality;
+typedef enum { FMU_CONSTANT, FMU_FIXED, FMU_TUNABLE, FMU_DISCRETE, FMU_CONTINUOUS } FmuVariability;
+typedef enum { FMU_INITIAL_NONE, FMU_EXACT, FMU_APPROX, FMU_CALCULATED } FmuInitial;
+
+typedef struct {
+    const char *name;
+    FmuType type;
+    unsigned vr;
+    FmuCausality causality;
+    FmuVariability variability;
+    FmuInitial initial;
+    double start;                       /* Integer and Boolean starts are stored as double */
+} FmuVariable;
+
+typedef struct {
+    const char *model_identifier;
+    const char *guid;
+    const FmuVariable *variables;
+    size_t n_variables;
+    size_t n_real, n_integer, n_boolean;
+    const unsigned *state_vr;           /* Real vr of each continuous state */
+    const unsigned *derivative_vr;      /* Real vr of its derivative */
+    const double *state_nominal;
+    size_t n_states;
+    const char *const *log_categories;
+    size_t n_log_categories;
+    bool model_exchange, co_simulation;
+    int tolerance_vr;                   /* Real vr of the parameter `rtol`, or -1 */
+} FmuModelInfo;
+
+typedef struct {
+    double *real;
+    int *integer;
+    int *boolean;
+} FmuValues;
+
+typedef struct FmuInstance FmuInstance;
+
+/* ---- provided by the generated model_description.c ---- */
+extern const FmuModelInfo fmu_model_info;
+
+/* ---- hooks every model implements ---- */
+
+/* Bytes of private per-instance workspace the hooks receive (zeroed at instantiation). */
+extern const size_t model_workspace_size;
+
+/* Validate the parameters in `values` and build whatever the model derives from them
+ * into `workspace`. On invalid input, log why (naming the variable and the value)
+ * with fmu_log_error and return false. */
+bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log);
+
+/* Compute every calculated variable (derivatives, outputs) from parameters, states
+ * and inputs. Return false, after logging, when the result would not be finite. */
+bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log);
+
+/* Co-Simulation only: advance discrete behaviour over [t, t + h] after the
+ * continuous states (if any) have been integrated; the inputs are those of the step.
+ * Models without discrete behaviour return true. */
+bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log);
+
+/* ---- services of the framework to models ---- */
+
+/* Log an error through the importer's logger, prefixed with the current API call. */
+void fmu_log_error(FmuInstance *instance, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+#endif

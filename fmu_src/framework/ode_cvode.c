@@ -1,0 +1,119 @@
+#include "ode_cvode.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+/* a hard cap so that an absurd step size fails with a message instead of hanging */
+#define ODE_MAX_STEPS_PER_CALL 1000000L
+
+struct OdeSolver {
+    size_t n;
+    OdeRhs rhs;
+    void *user;
+    SUNContext context;       /* one per solver: instances share nothing */
+    void *cvode;
+    N_Vector y, abstol;
+    SUNMatrix jacobian;
+    SUNLinearSolver linear_solver;
+    bool started;
+    OdeStats stats;
+    char last_error[512];
+};
+
+static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user_data) {
+    OdeSolver *s = user_data;
+    /* unrecoverable: the model has already said why */
+    return s->rhs(s->user, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot)) ? 0 : -1;
+}
+
+/* CVODE reports its errors here instead of printing them to stderr */
+static void cvode_error(int code, const char *module, const char *function, char *msg, void *data) {
+    OdeSolver *s = data;
+    snprintf(s->last_error, sizeof s->last_error, "%s (%s, %s, flag %d)", msg, module, function, code);
+}
+
+OdeSolver *ode_new(size_t n, OdeRhs rhs, void *user) {
+    OdeSolver *s = calloc(1, sizeof *s);
+    if (!s) return NULL;
+    s->n = n;
+    s->rhs = rhs;
+    s->user = user;
+    if (SUNContext_Create(NULL, &s->context) != 0) { free(s); return NULL; }
+    s->y = N_VNew_Serial((sunindextype)n, s->context);
+    s->abstol = N_VNew_Serial((sunindextype)n, s->context);
+    s->jacobian = SUNDenseMatrix((sunindextype)n, (sunindextype)n, s->context);
+    s->cvode = CVodeCreate(CV_ADAMS, s->context);
+    if (!s->y || !s->abstol || !s->jacobian || !s->cvode) { ode_free(s); return NULL; }
+    s->linear_solver = SUNLinSol_Dense(s->y, s->jacobian, s->context);
+    if (!s->linear_solver) { ode_free(s); return NULL; }
+    return s;
+}
+
+void ode_free(OdeSolver *s) {
+    if (!s) return;
+    if (s->cvode) CVodeFree(&s->cvode);
+    if (s->linear_solver) SUNLinSolFree(s->linear_solver);
+    if (s->jacobian) SUNMatDestroy(s->jacobian);
+    if (s->y) N_VDestroy(s->y);
+    if (s->abstol) N_VDestroy(s->abstol);
+    if (s->context) SUNContext_Free(&s->context);
+    free(s);
+}
+
+static bool check(OdeSolver *s, int flag, const char *what, char *message, size_t size) {
+    if (flag >= 0) return true;
+    snprintf(message, size, "CVODE %s failed: %s", what,
+             s->last_error[0] ? s->last_error : CVodeGetReturnFlagName(flag));
+    return false;
+}
+
+/* first use: CVodeInit and the solver options; later steps re-initialize */
+static int start(OdeSolver *s, double t0) {
+    if (s->started) return CVodeReInit(s->cvode, t0, s->y);
+    int flag = CVodeInit(s->cvode, cvode_rhs, t0, s->y);
+    if (flag >= 0) flag = CVodeSetUserData(s->cvode, s);
+    if (flag >= 0) flag = CVodeSetErrHandlerFn(s->cvode, cvode_error, s);
+    if (flag >= 0) flag = CVodeSetLinearSolver(s->cvode, s->linear_solver, s->jacobian);
+    if (flag >= 0) flag = CVodeSetMaxNumSteps(s->cvode, ODE_MAX_STEPS_PER_CALL);
+    if (flag >= 0) s->started = true;
+    return flag;
+}
+
+bool ode_integrate(OdeSolver *s, double t0, double t1, double *x, double rtol,
+                   const double *atol, char *message, size_t size) {
+    double *y = N_VGetArrayPointer(s->y);
+    memcpy(y, x, s->n * sizeof *x);
+    memcpy(N_VGetArrayPointer(s->abstol), atol, s->n * sizeof *atol);
+    s->last_error[0] = '\0';
+
+    if (!check(s, start(s, t0), "initialization", message, size)) return false;
+    if (!check(s, CVodeSVtolerances(s->cvode, rtol, s->abstol), "tolerance setup", message, size))
+        return false;
+    /* never step past t1: the inputs change there */
+    if (!check(s, CVodeSetStopTime(s->cvode, t1), "stop time setup", message, size)) return false;
+
+    sunrealtype t = t0;
+    int flag = CVode(s->cvode, t1, s->y, &t, CV_NORMAL);
+
+    long steps = 0, rhs = 0, jac = 0, rhs_ls = 0;
+    CVodeGetNumSteps(s->cvode, &steps);
+    CVodeGetNumRhsEvals(s->cvode, &rhs);
+    CVodeGetNumJacEvals(s->cvode, &jac);
+    CVodeGetNumLinRhsEvals(s->cvode, &rhs_ls);
+    s->stats.steps += steps;
+    s->stats.rhs_evaluations += rhs + rhs_ls;
+    s->stats.jacobian_evaluations += jac;
+
+    if (!check(s, flag, "integration", message, size)) return false;
+    memcpy(x, y, s->n * sizeof *x);
+    return true;
+}
+
+OdeStats ode_stats(const OdeSolver *s) { return s->stats; }

@@ -1,0 +1,34 @@
+/* Integration of the continuous states over one communication step with CVODE
+ * (SUNDIALS, BDF with Newton iteration and a dense linear solver).
+ *
+ * Each call starts CVODE afresh at t0, so a step's result depends only on
+ * (t0, x, t1, tolerances) and on the right-hand side: no hidden history. */
+#ifndef ODE_CVODE_H
+#define ODE_CVODE_H
+
+#include <stdbool.h>
+#include <stddef.h>
+
+/* dx = f(t, x); return false when f cannot be evaluated (the step then fails). */
+typedef bool (*OdeRhs)(void *user, double t, const double *x, double *dx);
+
+typedef struct OdeSolver OdeSolver;
+
+typedef struct {
+    long steps, rhs_evaluations, jacobian_evaluations;
+} OdeStats;
+
+/* Returns NULL when memory cannot be had. */
+OdeSolver *ode_new(size_t n, OdeRhs rhs, void *user);
+void ode_free(OdeSolver *solver);
+
+/* Integrate x from t0 to t1 in place with relative tolerance rtol and absolute
+ * tolerances atol[i]. On failure returns false, leaves x untouched and writes
+ * CVODE's explanation into message. */
+bool ode_integrate(OdeSolver *solver, double t0, double t1, double *x, double rtol,
+                   const double *atol, char *message, size_t message_size);
+
+/* Counters accumulated over all ode_integrate calls since ode_new. */
+OdeStats ode_stats(const OdeSolver *solver);
+
+#endif

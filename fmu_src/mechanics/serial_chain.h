@@ -1,0 +1,92 @@
+/* Recursive Newton-Euler dynamics of a serial chain of prismatic and revolute joints.
+ *
+ * The chain is described by a read-only SerialChain (joint types, axes, fixed
+ * transforms, inertial data, damping, gravity) and every algorithm writes into a
+ * separate SerialChainData workspace, so one description can serve several
+ * threads, each with its own workspace. Nothing here allocates.
+ *
+ * Frames: link i's frame is its parent's frame moved by the fixed transform
+ * (R0[i], p0[i]) and then by the joint motion: a rotation of q[i] about, or a
+ * translation of q[i] along, the unit axis e_axis[i] of the link frame. Link 0's
+ * parent is the base. All vectors are expressed in the frame of the link they
+ * belong to. The joint generalized force includes viscous damping: damping[i]*qd[i].
+ */
+#ifndef SERIAL_CHAIN_H
+#define SERIAL_CHAIN_H
+
+#include <stdbool.h>
+
+#define SC_MAX_JOINTS 8
+
+typedef enum { SC_PRISMATIC = 0, SC_REVOLUTE = 1 } ScJointType;
+
+typedef struct {
+    int n;                                   /* number of joints = number of links */
+    ScJointType type[SC_MAX_JOINTS];
+    int axis[SC_MAX_JOINTS];                 /* 0, 1, 2: x, y, z of the link frame */
+    double R0[SC_MAX_JOINTS][3][3];          /* fixed rotation: parent frame <- joint frame */
+    double p0[SC_MAX_JOINTS][3];             /* fixed offset of the joint frame, in the parent frame */
+    double mass[SC_MAX_JOINTS];
+    double com[SC_MAX_JOINTS][3];            /* centre of mass, in the link frame */
+    double inertia[SC_MAX_JOINTS][3][3];     /* rotational inertia about the com, link frame */
+    bool point_mass[SC_MAX_JOINTS];          /* inertia is zero: skip the rotational terms */
+    double damping[SC_MAX_JOINTS];           /* viscous friction coefficient of each joint */
+    double gravity[3];                       /* gravitational acceleration, base frame */
+} SerialChain;
+
+typedef struct {
+    /* kinematics at the current q, written by sc_kinematics */
+    double R[SC_MAX_JOINTS][3][3];           /* parent frame <- link frame */
+    double p[SC_MAX_JOINTS][3];              /* link origin in the parent frame */
+    /* per-link quantities of the last Newton-Euler pass */
+    double w[SC_MAX_JOINTS][3];              /* angular velocity */
+    double dw[SC_MAX_JOINTS][3];             /* angular acceleration */
+    double a[SC_MAX_JOINTS][3];              /* linear acceleration of the link origin */
+    double f[SC_MAX_JOINTS][3];              /* force exerted on link i by its parent */
+    double nm[SC_MAX_JOINTS][3];             /* moment exerted on link i by its parent, at its origin */
+    /* results of sc_forward_dynamics */
+    double M[SC_MAX_JOINTS][SC_MAX_JOINTS];  /* joint-space inertia matrix (lower triangle filled, mirrored) */
+    double bias[SC_MAX_JOINTS];              /* C(q, qd) + damping*qd: ID with qdd = 0 */
+    double L[SC_MAX_JOINTS][SC_MAX_JOINTS];  /* Cholesky factor of M */
+} SerialChainData;
+
+/* Initialize an empty chain with zero gravity; joints are then added with sc_add_joint. */
+void sc_init(SerialChain *chain, const double gravity[3]);
+
+/* Append a joint and its link. R0 and inertia are row-major 3x3. R0 may be NULL (identity), p0 and com may be NULL (zero),
+ * inertia may be NULL (point mass). Returns the joint index or -1 when the chain is full
+ * or the axis is not 0, 1 or 2. */
+int sc_add_joint(SerialChain *chain, ScJointType type, int axis, const double *R0,
+                 const double p0[3], double mass, const double com[3],
+                 const double *inertia, double damping);
+
+/* Joint transforms at configuration q into data->R, data->p. */
+void sc_kinematics(const SerialChain *chain, SerialChainData *data, const double *q);
+
+/* Inverse dynamics: tau = M(q) qdd + C(q, qd) + damping*qd, gravity included. */
+void sc_inverse_dynamics(const SerialChain *chain, SerialChainData *data, const double *q,
+                         const double *qd, const double *qdd, double *tau);
+
+/* Joint-space inertia matrix M(q) into data->M, column by column from Newton-Euler
+ * passes with a unit acceleration, no velocity and no gravity. Needs sc_kinematics. */
+void sc_mass_matrix(const SerialChain *chain, SerialChainData *data);
+
+/* Bias vector C(q, qd) + damping*qd into data->bias (one pass with qdd = 0).
+ * Needs sc_kinematics. */
+void sc_bias(const SerialChain *chain, SerialChainData *data, const double *qd);
+
+/* Forward dynamics qdd = M^-1 (tau - bias). Returns false (and leaves qdd untouched)
+ * when M is not numerically positive definite. */
+bool sc_forward_dynamics(const SerialChain *chain, SerialChainData *data, const double *q,
+                         const double *qd, const double *tau, double *qdd);
+
+/* Kinetic plus potential energy, with the potential zero at the base origin.
+ * Uses data->M, so call it after sc_forward_dynamics or sc_mass_matrix at the same q. */
+double sc_energy(const SerialChain *chain, const SerialChainData *data, const double *qd);
+
+/* Position of a point given in link i's frame, expressed in the base frame.
+ * Needs sc_kinematics. */
+void sc_point_position(const SerialChain *chain, const SerialChainData *data, int link,
+                       const double point[3], double out[3]);
+
+#endif

@@ -1,0 +1,174 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription
+  fmiVersion="2.0"
+  modelName="CartPole"
+  guid="{9a8ec96d-0fb5-4ad3-b7d1-a1966c623db4}"
+  description="Cart-pole (prismatic-revolute chain) with viscous friction; derivatives by recursive Newton-Euler"
+  generationTool="CartPole build.py"
+  variableNamingConvention="structured"
+  numberOfEventIndicators="0">
+
+  <ModelExchange modelIdentifier="CartPole" completedIntegratorStepNotNeeded="true"
+    canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">
+    <SourceFiles>
+      <File name="fmi2_api.c"/>
+      <File name="fmu_instance.c"/>
+      <File name="ode_cvode.c"/>
+      <File name="serial_chain.c"/>
+      <File name="spd_solve.c"/>
+      <File name="cartpole_chain.c"/>
+      <File name="cartpole_model.c"/>
+      <File name="model_variables.c"/>
+    </SourceFiles>
+  </ModelExchange>
+
+  <CoSimulation modelIdentifier="CartPole" canHandleVariableCommunicationStepSize="true"
+    canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
+    canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">
+    <SourceFiles>
+      <File name="fmi2_api.c"/>
+      <File name="fmu_instance.c"/>
+      <File name="ode_cvode.c"/>
+      <File name="serial_chain.c"/>
+      <File name="spd_solve.c"/>
+      <File name="cartpole_chain.c"/>
+      <File name="cartpole_model.c"/>
+      <File name="model_variables.c"/>
+    </SourceFiles>
+  </CoSimulation>
+
+  <UnitDefinitions>
+    <Unit name="1"/>
+    <Unit name="kg"><BaseUnit kg="1"/></Unit>
+    <Unit name="m"><BaseUnit m="1"/></Unit>
+    <Unit name="m/s"><BaseUnit m="1" s="-1"/></Unit>
+    <Unit name="m/s2"><BaseUnit m="1" s="-2"/></Unit>
+    <Unit name="rad"><BaseUnit rad="1"/></Unit>
+    <Unit name="rad/s"><BaseUnit rad="1" s="-1"/></Unit>
+    <Unit name="rad/s2"><BaseUnit rad="1" s="-2"/></Unit>
+    <Unit name="N"><BaseUnit kg="1" m="1" s="-2"/></Unit>
+    <Unit name="N.m"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+    <Unit name="N.s/m"><BaseUnit kg="1" s="-1"/></Unit>
+    <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/></Unit>
+    <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
+  </UnitDefinitions>
+
+  <LogCategories>
+    <Category name="logEvents" description="Life-cycle events"/>
+    <Category name="logStatusWarning" description="Warnings"/>
+    <Category name="logStatusError" description="Errors: refused calls and values, failed steps"/>
+    <Category name="logCalls" description="API calls"/>
+  </LogCategories>
+
+  <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01"/>
+
+  <ModelVariables>
+    <!-- index 1 -->
+    <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass (finite, &gt; 0)">
+      <Real unit="kg" start="1.0"/>
+    </ScalarVariable>
+    <!-- index 2 -->
+    <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass (finite, &gt; 0)">
+      <Real unit="kg" start="0.5"/>
+    </ScalarVariable>
+    <!-- index 3 -->
+    <ScalarVariable name="l" valueReference="2" causality="parameter" variability="fixed" description="Rod length (finite, &gt; 0)">
+      <Real unit="m" start="0.5"/>
+    </ScalarVariable>
+    <!-- index 4 -->
+    <ScalarVariable name="g" valueReference="3" causality="parameter" variability="fixed" description="Gravitational acceleration (finite)">
+      <Real unit="m/s2" start="9.81"/>
+    </ScalarVariable>
+    <!-- index 5 -->
+    <ScalarVariable name="fp" valueReference="4" causality="parameter" variability="fixed" description="Viscous friction of the rail (finite, &gt;= 0)">
+      <Real unit="N.s/m" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 6 -->
+    <ScalarVariable name="fa" valueReference="5" causality="parameter" variability="fixed" description="Viscous friction of the hinge (finite, &gt;= 0)">
+      <Real unit="N.m.s/rad" start="0.01"/>
+    </ScalarVariable>
+    <!-- index 7 -->
+    <ScalarVariable name="rtol" valueReference="6" causality="parameter" variability="fixed" description="Relative tolerance of CVODE in Co-Simulation (a tolerance passed to fmi2SetupExperiment takes precedence)">
+      <Real unit="1" start="1e-12"/>
+    </ScalarVariable>
+    <!-- index 8 -->
+    <ScalarVariable name="q1" valueReference="7" causality="output" variability="continuous" initial="exact" description="Cart position">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <!-- index 9 -->
+    <ScalarVariable name="q2" valueReference="8" causality="output" variability="continuous" initial="exact" description="Pendulum angle, 0 = upright, positive tilts the tip toward +q1">
+      <Real unit="rad" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 10 -->
+    <ScalarVariable name="qd1" valueReference="9" causality="output" variability="continuous" initial="exact" description="Cart velocity">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <!-- index 11 -->
+    <ScalarVariable name="qd2" valueReference="10" causality="output" variability="continuous" initial="exact" description="Pendulum angular velocity">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
+    <!-- index 12 -->
+    <ScalarVariable name="der(q1)" valueReference="11" causality="local" variability="continuous" description="Derivative of q1">
+      <Real unit="m/s" derivative="8"/>
+    </ScalarVariable>
+    <!-- index 13 -->
+    <ScalarVariable name="der(q2)" valueReference="12" causality="local" variability="continuous" description="Derivative of q2">
+      <Real unit="rad/s" derivative="9"/>
+    </ScalarVariable>
+    <!-- index 14 -->
+    <ScalarVariable name="der(qd1)" valueReference="13" causality="local" variability="continuous" description="Cart acceleration">
+      <Real unit="m/s2" derivative="10"/>
+    </ScalarVariable>
+    <!-- index 15 -->
+    <ScalarVariable name="der(qd2)" valueReference="14" causality="local" variability="continuous" description="Pendulum angular acceleration">
+      <Real unit="rad/s2" derivative="11"/>
+    </ScalarVariable>
+    <!-- index 16 -->
+    <ScalarVariable name="tau1" valueReference="15" causality="input" variability="continuous" description="Force on the cart">
+      <Real unit="N" start="0"/>
+    </ScalarVariable>
+    <!-- index 17 -->
+    <ScalarVariable name="tau2" valueReference="16" causality="input" variability="continuous" description="Torque at the hinge">
+      <Real unit="N.m" start="0"/>
+    </ScalarVariable>
+    <!-- index 18 -->
+    <ScalarVariable name="E" valueReference="17" causality="output" variability="continuous" initial="calculated" description="Total mechanical energy, potential zero at the pivot height">
+      <Real unit="J"/>
+    </ScalarVariable>
+    <!-- index 19 -->
+    <ScalarVariable name="tip_x" valueReference="18" causality="output" variability="continuous" initial="calculated" description="Horizontal tip position, q1 + l*sin(q2)">
+      <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 20 -->
+    <ScalarVariable name="tip_y" valueReference="19" causality="output" variability="continuous" initial="calculated" description="Tip height above the pivot, l*cos(q2)">
+      <Real unit="m"/>
+    </ScalarVariable>
+  </ModelVariables>
+
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="8" dependencies="8"/>
+      <Unknown index="9" dependencies="9"/>
+      <Unknown index="10" dependencies="10"/>
+      <Unknown index="11" dependencies="11"/>
+      <Unknown index="18" dependencies="9 10 11"/>
+      <Unknown index="19" dependencies="8 9"/>
+      <Unknown index="20" dependencies="9"/>
+    </Outputs>
+    <Derivatives>
+      <Unknown index="12" dependencies="10"/>
+      <Unknown index="13" dependencies="11"/>
+      <Unknown index="14" dependencies="9 10 11 16 17"/>
+      <Unknown index="15" dependencies="9 10 11 16 17"/>
+    </Derivatives>
+    <InitialUnknowns>
+      <Unknown index="12"/>
+      <Unknown index="13"/>
+      <Unknown index="14"/>
+      <Unknown index="15"/>
+      <Unknown index="18"/>
+      <Unknown index="19"/>
+      <Unknown index="20"/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

@@ -1,0 +1,64 @@
+/* Flat entry points into the Newton-Euler unit for the ctypes tests (tests/mechanics.py).
+ * Not part of any FMU. */
+#include "cartpole_chain.h"
+#include "serial_chain.h"
+
+#define EXPORT __attribute__((visibility("default")))
+
+/* params: m1 m2 l g fp fa */
+static void cartpole(const double *params, SerialChain *chain) {
+    const CartPoleParameters p = {params[0], params[1], params[2], params[3], params[4], params[5]};
+    cartpole_build_chain(&p, chain);
+}
+
+EXPORT void shim_cartpole_inverse_dynamics(const double *params, const double *q, const double *qd,
+                                           const double *qdd, double *tau) {
+    SerialChain chain;
+    SerialChainData data;
+    cartpole(params, &chain);
+    sc_inverse_dynamics(&chain, &data, q, qd, qdd, tau);
+}
+
+/* M (row-major 2x2), bias = C + f, and qdd = M^-1 (tau - bias); returns 0 when M is not SPD */
+EXPORT int shim_cartpole_forward_dynamics(const double *params, const double *q, const double *qd,
+                                          const double *tau, double *M, double *bias, double *qdd,
+                                          double *energy) {
+    SerialChain chain;
+    SerialChainData data;
+    cartpole(params, &chain);
+    if (!sc_forward_dynamics(&chain, &data, q, qd, tau, qdd)) return 0;
+    for (int i = 0; i < 2; i++) {
+        bias[i] = data.bias[i];
+        for (int j = 0; j < 2; j++) M[2 * i + j] = data.M[i][j];
+    }
+    *energy = sc_energy(&chain, &data, qd);
+    return 1;
+}
+
+/* A general chain from flat arrays: type[n] (0 prismatic, 1 revolute), axis[n],
+ * R0[n*9], p0[n*3], mass[n], com[n*3], inertia[n*9], damping[n], gravity[3].
+ * Writes tau = ID(q, qd, qdd), M (n*n) and bias (n); returns 0 on a bad chain. */
+EXPORT int shim_chain_dynamics(int n, const int *type, const int *axis, const double *R0,
+                               const double *p0, const double *mass, const double *com,
+                               const double *inertia, const double *damping, const double *gravity,
+                               const double *q, const double *qd, const double *qdd, double *tau,
+                               double *M, double *bias, double *qdd_out) {
+    SerialChain chain;
+    SerialChainData data;
+    sc_init(&chain, gravity);
+    for (int i = 0; i < n; i++) {
+        if (sc_add_joint(&chain, type[i] ? SC_REVOLUTE : SC_PRISMATIC, axis[i], R0 + 9 * i, p0 + 3 * i,
+                         mass[i], com + 3 * i, inertia + 9 * i, damping[i]) < 0)
+            return 0;
+    }
+    sc_inverse_dynamics(&chain, &data, q, qd, qdd, tau);
+    sc_mass_matrix(&chain, &data);
+    sc_bias(&chain, &data, qd);
+    for (int i = 0; i < n; i++) {
+        bias[i] = data.bias[i];
+        for (int j = 0; j < n; j++) M[n * i + j] = data.M[i][j];
+    }
+    double rhs[SC_MAX_JOINTS];
+    for (int i = 0; i < n; i++) rhs[i] = tau[i];
+    return sc_forward_dynamics(&chain, &data, q, qd, rhs, qdd_out) ? 1 : 0;
+}

@@ -1,0 +1,43 @@
+"""The documentation/ folder of an FMU: index.html from a hand-written template
+whose variable table is generated from the model description, and licence notices."""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+import codegen
+
+SUNDIALS_NOTICES = [Path("/usr/share/doc/libsundials-dev/copyright"), Path("/usr/include/sundials/NOTICE")]
+
+
+def variable_table(model: codegen.Model, xml_path: Path | None = None) -> str:
+    import xml.etree.ElementTree as ET
+
+    rows = ["<table>", "<tr><th>name</th><th>causality</th><th>variability</th><th>unit</th>"
+            "<th>start</th><th>description</th></tr>"]
+    units, descriptions = {}, {}
+    if xml_path is not None:
+        for sv in ET.parse(xml_path).getroot().iter("ScalarVariable"):
+            typ = next(iter(sv))
+            units[sv.get("name")] = typ.get("unit", "")
+            descriptions[sv.get("name")] = sv.get("description", "")
+    for v in model.variables:
+        start = "" if v.initial in ("calculated", "none") and v.causality != "input" else f"{v.start:g}"
+        cells = [v.name, v.causality, v.variability, units.get(v.name, ""), start, descriptions.get(v.name, "")]
+        rows.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+    rows.append("</table>")
+    return "\n".join(rows)
+
+
+def render(template: Path, model: codegen.Model, xml_path: Path | None = None) -> str:
+    return template.read_text().replace("{{VARIABLES}}", variable_table(model, xml_path)).replace(
+        "{{GUID}}", html.escape(model.guid))
+
+
+def sundials_license() -> list[tuple[str, bytes]]:
+    """The SUNDIALS licence and notice as installed with the library that is linked in."""
+    files = [p for p in SUNDIALS_NOTICES if p.exists()]
+    if not files:
+        raise FileNotFoundError("SUNDIALS licence files not found (libsundials-dev installs them)")
+    return [(f"SUNDIALS-{p.name}.txt", p.read_bytes()) for p in files]
