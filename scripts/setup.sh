@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Install what the project needs on a Debian/Ubuntu machine, and nothing twice:
+#   - system packages, with apt-get, only when missing: a C compiler, SUNDIALS
+#     (static CVODE archives and headers), python3-venv;
+#   - a virtual environment .venv with the pinned packages of requirements.txt,
+#     reinstalled only when requirements.txt changes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+missing=()
+command -v cc >/dev/null 2>&1 || missing+=(build-essential)
+command -v nm >/dev/null 2>&1 || missing+=(binutils)
+if [ ! -f /usr/include/cvode/cvode.h ] || ! ls /usr/lib/*/libsundials_cvode.a >/dev/null 2>&1; then
+    missing+=(libsundials-dev)
+fi
+python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || missing+=(python3-venv)
+
+if [ ${#missing[@]} -gt 0 ]; then
+    sudo=""
+    [ "$(id -u)" -ne 0 ] && sudo="sudo"
+    echo "[setup] installing system packages: ${missing[*]}"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+stamp=.venv/.requirements.sha256
+want=$(sha256sum requirements.txt | cut -d' ' -f1)
+if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+    echo "[setup] creating .venv with the pinned packages of requirements.txt"
+    python3 -m venv .venv
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -r requirements.txt
+    echo "$want" > "$stamp"
+fi
+echo "[setup] ready: $(.venv/bin/python --version), $(cc --version | head -1)"
