@@ -19,7 +19,7 @@ import shutil
 import subprocess
 import sys
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
@@ -47,7 +47,6 @@ class ModelBuild:
     source_dirs: list[Path]
     doc_template: Path
     needs_cvode: bool = True
-    extra_docs: dict[str, Path] = field(default_factory=dict)
 
 
 MODELS = [
@@ -56,6 +55,13 @@ MODELS = [
         xml=ROOT / "modelDescription.xml",
         source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "mechanics", SRC / "cartpole"],
         doc_template=SRC / "cartpole" / "documentation.html",
+    ),
+    ModelBuild(
+        identifier="CartPoleController",
+        xml=SRC / "controller" / "modelDescription.xml",
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "controller"],
+        doc_template=SRC / "controller" / "documentation.html",
+        needs_cvode=False,
     ),
 ]
 

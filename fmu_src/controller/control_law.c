@@ -1,0 +1,69 @@
+#include "control_law.h"
+
+#include <math.h>
+
+#include "care.h"
+
+#define PI 3.14159265358979323846
+/* |qd2 cos q2| below this counts as resting: the energy law has no direction there */
+#define REST_RATE 1e-9
+
+double wrap_angle(double angle) {
+    double a = fmod(angle + PI, 2.0 * PI);
+    if (a <= 0.0) a += 2.0 * PI;
+    return a - PI;
+}
+
+static double clamp(double x, double limit) { return x > limit ? limit : x < -limit ? -limit : x; }
+
+bool control_law_init(ControlLaw *law, const ControlSettings *s) {
+    law->s = *s;
+    /* linearization about upright: M0 qdd = (tau1 - fp qd1, m2 g l q2 - fa qd2) */
+    const double a = s->m1 + s->m2, b = s->m2 * s->l, d = s->m2 * s->l * s->l;
+    const double det = a * d - b * b;                      /* = m1 m2 l^2 > 0 */
+    const double Mi[2][2] = {{d / det, -b / det}, {-b / det, a / det}};
+    const double stiffness = s->m2 * s->g * s->l;
+    const double A[16] = {
+        0, 0, 1, 0,
+        0, 0, 0, 1,
+        0, Mi[0][1] * stiffness, -Mi[0][0] * s->fp, -Mi[0][1] * s->fa,
+        0, Mi[1][1] * stiffness, -Mi[1][0] * s->fp, -Mi[1][1] * s->fa,
+    };
+    const double B[4] = {0, 0, Mi[0][0], Mi[1][0]};
+    const double Q[16] = {s->Q[0], 0, 0, 0, 0, s->Q[1], 0, 0, 0, 0, s->Q[2], 0, 0, 0, 0, s->Q[3]};
+    double P[16];
+    return care_solve(4, A, B, Q, s->r, P, law->K);
+}
+
+ControlMode control_law_mode(const ControlLaw *law, ControlMode previous, const double x[4]) {
+    const double theta = fabs(wrap_angle(x[1]));
+    if (previous == MODE_SWING_UP && theta < law->s.theta_catch) return MODE_BALANCE;
+    if (previous == MODE_BALANCE && theta > law->s.theta_release) return MODE_SWING_UP;
+    return previous;
+}
+
+double control_law_force(const ControlLaw *law, ControlMode mode, const double x[4], double *energy_error) {
+    const ControlSettings *s = &law->s;
+    const double q1 = x[0], theta = wrap_angle(x[1]), qd1 = x[2], qd2 = x[3];
+    const double c = cos(theta), sn = sin(theta);
+    const double upright = s->m2 * s->g * s->l;
+    const double energy = 0.5 * s->m2 * s->l * s->l * qd2 * qd2 + upright * (c - 1.0);
+    *energy_error = energy;
+
+    if (mode == MODE_BALANCE) {
+        const double u = -(law->K[0] * q1 + law->K[1] * theta + law->K[2] * qd1 + law->K[3] * qd2);
+        return clamp(u, s->u_max);
+    }
+
+    /* swing-up: pivot acceleration that pumps energy toward the target */
+    const double direction = qd2 * c;
+    double accel = fabs(direction) < REST_RATE
+                       ? s->kick
+                       : s->k_energy * (energy - s->energy_margin * upright) * (direction > 0 ? 1.0 : -1.0);
+    accel = clamp(accel, s->a_swing) - s->k_cart * q1 - s->d_cart * qd1;
+
+    /* the force that gives the cart this acceleration (closed-form inverse dynamics) */
+    const double qdd2 = (s->g * sn - c * accel) / s->l - s->fa * qd2 / (s->m2 * s->l * s->l);
+    const double u = (s->m1 + s->m2) * accel + s->m2 * s->l * c * qdd2 - s->m2 * s->l * sn * qd2 * qd2 + s->fp * qd1;
+    return clamp(u, s->u_max);
+}

@@ -1,0 +1,99 @@
+/* CartPoleController: the model hooks (see fmu_model.h). A sampled controller: its
+ * outputs follow its inputs at once (direct feedthrough), and the mode that the
+ * hysteresis remembers is committed at each communication step. */
+#include <math.h>
+
+#include "control_law.h"
+#include "fmu_model.h"
+#include "model_variables.h"
+
+typedef struct {
+    ControlLaw law;
+    ControlMode committed_mode;   /* the mode at the end of the last step */
+    ControlMode mode;             /* the mode for the current inputs */
+} ControllerWorkspace;
+
+const size_t model_workspace_size = sizeof(ControllerWorkspace);
+
+#define PI 3.14159265358979323846
+
+static bool at_least(FmuInstance *log, const char *name, double value, double bound, bool strict) {
+    if (isfinite(value) && (strict ? value > bound : value >= bound)) return true;
+    fmu_log_error(log, "parameter %s = %g is invalid: it must be finite and %s %g", name, value,
+                  strict ? ">" : ">=", bound);
+    return false;
+}
+
+bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
+    ControllerWorkspace *w = workspace;
+    const double *r = values->real;
+    bool ok = at_least(log, "m1", r[VR_m1], 0.0, true);
+    ok &= at_least(log, "m2", r[VR_m2], 0.0, true);
+    ok &= at_least(log, "l", r[VR_l], 0.0, true);
+    ok &= at_least(log, "fp", r[VR_fp], 0.0, false);
+    ok &= at_least(log, "fa", r[VR_fa], 0.0, false);
+    if (!isfinite(r[VR_g])) {
+        fmu_log_error(log, "parameter g = %g is invalid: gravity must be finite", r[VR_g]);
+        ok = false;
+    }
+    ok &= at_least(log, "u_max", r[VR_u_max], 0.0, true);
+    ok &= at_least(log, "k_energy", r[VR_k_energy], 0.0, false);
+    ok &= at_least(log, "a_swing", r[VR_a_swing], 0.0, false);
+    ok &= at_least(log, "k_cart", r[VR_k_cart], 0.0, false);
+    ok &= at_least(log, "d_cart", r[VR_d_cart], 0.0, false);
+    ok &= at_least(log, "energy_margin", r[VR_energy_margin], 0.0, false);
+    ok &= at_least(log, "kick", r[VR_kick], 0.0, false);
+    ok &= at_least(log, "theta_catch", r[VR_theta_catch], 0.0, true);
+    ok &= at_least(log, "Q_q1", r[VR_Q_q1], 0.0, false);
+    ok &= at_least(log, "Q_q2", r[VR_Q_q2], 0.0, false);
+    ok &= at_least(log, "Q_qd1", r[VR_Q_qd1], 0.0, false);
+    ok &= at_least(log, "Q_qd2", r[VR_Q_qd2], 0.0, false);
+    ok &= at_least(log, "R_tau1", r[VR_R_tau1], 0.0, true);
+    if (!(r[VR_theta_release] > r[VR_theta_catch] && r[VR_theta_release] <= PI)) {
+        fmu_log_error(log, "parameter theta_release = %g is invalid: it must lie in (theta_catch = %g, pi]",
+                      r[VR_theta_release], r[VR_theta_catch]);
+        ok = false;
+    }
+    if (!ok) return false;
+
+    const ControlSettings s = {
+        r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa],
+        r[VR_u_max], r[VR_k_energy], r[VR_a_swing], r[VR_k_cart], r[VR_d_cart],
+        r[VR_energy_margin], r[VR_kick], r[VR_theta_catch], r[VR_theta_release],
+        {r[VR_Q_q1], r[VR_Q_q2], r[VR_Q_qd1], r[VR_Q_qd2]}, r[VR_R_tau1],
+    };
+    if (!control_law_init(&w->law, &s)) {
+        fmu_log_error(log, "no stabilizing LQR gain for these parameters and weights "
+                           "(the Riccati equation has no stabilizing solution)");
+        return false;
+    }
+    values->real[VR_K_q1] = w->law.K[0];
+    values->real[VR_K_q2] = w->law.K[1];
+    values->real[VR_K_qd1] = w->law.K[2];
+    values->real[VR_K_qd2] = w->law.K[3];
+    return true;
+}
+
+bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
+    ControllerWorkspace *w = workspace;
+    double *r = values->real;
+    const double x[4] = {r[VR_q1], r[VR_q2], r[VR_qd1], r[VR_qd2]};
+    double energy_error;
+    (void)log;
+    w->mode = control_law_mode(&w->law, w->committed_mode, x);
+    r[VR_tau1] = control_law_force(&w->law, w->mode, x, &energy_error);
+    r[VR_tau2] = 0.0;
+    r[VR_energy_error] = energy_error;
+    values->integer[VR_mode] = (int)w->mode;
+    return true;
+}
+
+bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log) {
+    ControllerWorkspace *w = workspace;
+    (void)values;
+    (void)t;
+    (void)h;
+    (void)log;
+    w->committed_mode = w->mode;
+    return true;
+}
