@@ -9,12 +9,14 @@
   numberOfEventIndicators="0">
 
   <ModelExchange modelIdentifier="CartPole" completedIntegratorStepNotNeeded="true"
-    canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
+      <File name="fmu_state.c"/>
       <File name="ode_cvode.c"/>
       <File name="serial_chain.c"/>
+      <File name="serial_chain_tangent.c"/>
       <File name="spd_solve.c"/>
       <File name="cartpole_chain.c"/>
       <File name="cartpole_model.c"/>
@@ -24,12 +26,14 @@
 
   <CoSimulation modelIdentifier="CartPole" canHandleVariableCommunicationStepSize="true"
     canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
-    canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
     <SourceFiles>
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
+      <File name="fmu_state.c"/>
       <File name="ode_cvode.c"/>
       <File name="serial_chain.c"/>
+      <File name="serial_chain_tangent.c"/>
       <File name="spd_solve.c"/>
       <File name="cartpole_chain.c"/>
       <File name="cartpole_model.c"/>

@@ -54,6 +54,8 @@ class Model:
     variables: list[Variable]  # in XML order
     log_categories: list[str]
     source_files: list[str]
+    directional_derivatives: bool
+    fmu_state: bool
 
 
 def c_name(name: str) -> str:
@@ -118,7 +120,17 @@ def parse(xml_path: Path) -> Model:
         variables=variables,
         log_categories=categories,
         source_files=sources,
+        directional_derivatives=_capability(xml_path, (me, cs), "providesDirectionalDerivative"),
+        fmu_state=_capability(xml_path, (me, cs), "canGetAndSetFMUstate"),
     )
+
+
+def _capability(xml_path: Path, elements, flag: str) -> bool:
+    """A capability flag, which the C layer supports for both interfaces or for neither."""
+    values = {e.get(flag, "false") == "true" for e in elements if e is not None}
+    if len(values) != 1:
+        raise ModelDescriptionError(f"{xml_path}: {flag} must be the same for ModelExchange and CoSimulation")
+    return values.pop()
 
 
 def _c_double(x: float) -> str:
@@ -180,6 +192,7 @@ def render_source(model: Model) -> str:
         f"    log_categories, {len(model.log_categories)},",
         f"    {'true' if model.model_exchange else 'false'}, {'true' if model.co_simulation else 'false'},",
         f"    {tolerance},",
+        f"    {'true' if model.directional_derivatives else 'false'}, {'true' if model.fmu_state else 'false'},",
         "};",
         "",
     ])

@@ -92,3 +92,44 @@ bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInsta
     (void)log;
     return true;
 }
+
+bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
+                                  double *tangent, FmuInstance *log) {
+    CartPoleWorkspace *w = workspace;
+    const double *r = values->real;
+    const double qd[2] = {r[VR_qd1], r[VR_qd2]};
+    const double qdd[2] = {r[VR_der_qd1], r[VR_der_qd2]};
+    const double dq[2] = {seed[VR_q1], seed[VR_q2]};
+    const double dqd[2] = {seed[VR_qd1], seed[VR_qd2]};
+    const double dtau[2] = {seed[VR_tau1], seed[VR_tau2]};
+    double dqdd[2], tip[3], dtip[3];
+    const double tip_in_pole[3] = {r[VR_l], 0.0, 0.0};
+    (void)log;
+
+    /* w->data holds kinematics and the factor of M at the current values (model_calculate) */
+    sc_forward_dynamics_tangent(&w->chain, &w->data, qd, qdd, dq, dqd, dtau, dqdd);
+    sc_point_position_tangent(&w->chain, &w->data, 1, tip_in_pole, dq, tip, dtip);
+    tangent[VR_der_q1] = dqd[0];
+    tangent[VR_der_q2] = dqd[1];
+    tangent[VR_der_qd1] = dqdd[0];
+    tangent[VR_der_qd2] = dqdd[1];
+    tangent[VR_E] = sc_energy_tangent(&w->chain, &w->data, qd, dq, dqd);
+    tangent[VR_tip_x] = dtip[2];
+    tangent[VR_tip_y] = dtip[0];
+    return true;
+}
+
+/* everything CartPole computes follows from its variables: no hidden state */
+const size_t model_state_count = 0;
+
+void model_get_state(const void *workspace, double *state) {
+    (void)workspace;
+    (void)state;
+}
+
+bool model_set_state(void *workspace, const double *state, FmuInstance *log) {
+    (void)workspace;
+    (void)state;
+    (void)log;
+    return true;
+}

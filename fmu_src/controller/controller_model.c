@@ -97,3 +97,32 @@ bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInsta
     w->committed_mode = w->mode;
     return true;
 }
+
+bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
+                                  double *tangent, FmuInstance *log) {
+    /* never called: the model description does not declare providesDirectionalDerivative */
+    (void)workspace;
+    (void)values;
+    (void)seed;
+    (void)tangent;
+    fmu_log_error(log, "directional derivatives are not provided by this model");
+    return false;
+}
+
+/* the hysteresis remembers the mode committed at the last step */
+const size_t model_state_count = 1;
+
+void model_get_state(const void *workspace, double *state) {
+    const ControllerWorkspace *w = workspace;
+    state[0] = (double)w->committed_mode;
+}
+
+bool model_set_state(void *workspace, const double *state, FmuInstance *log) {
+    ControllerWorkspace *w = workspace;
+    if (state[0] != (double)MODE_SWING_UP && state[0] != (double)MODE_BALANCE) {
+        fmu_log_error(log, "the state holds mode %g, which is neither swing-up (0) nor balance (1)", state[0]);
+        return false;
+    }
+    w->committed_mode = (ControlMode)(int)state[0];
+    return true;
+}

@@ -10,10 +10,11 @@
 
   <CoSimulation modelIdentifier="CartPoleController" canHandleVariableCommunicationStepSize="true"
     canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
-    canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">
     <SourceFiles>
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
+      <File name="fmu_state.c"/>
       <File name="ode_none.c"/>
       <File name="care.c"/>
       <File name="control_law.c"/>

@@ -14,6 +14,7 @@
 
 #include "fmi2Functions.h"
 #include "fmu_instance.h"
+#include "fmu_state.h"
 
 /* ---- where each call is allowed (FMI 2.0 state machines, sections 3.2.3 and 4.2.4) ---- */
 
@@ -434,61 +435,165 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fmi2Error;
 }
 
-/* ---- FMU state and directional derivatives (optional capabilities not offered) ---- */
+/* ---- FMU state (the byte format is in fmu_state.h) ---- */
+
+/* An fmi2FMUstate: the serialized bytes themselves, so that getting, setting and
+ * (de)serializing all go through one validated format. */
+typedef struct {
+    size_t size;
+    unsigned char bytes[];
+} Fmi2Snapshot;
+
+static bool state_supported(FmuInstance *inst) {
+    if (inst->info->can_get_and_set_state) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "not supported: canGetAndSetFMUstate is false");
+    return false;
+}
+
+static Fmi2Snapshot *new_snapshot(FmuInstance *inst, size_t size) {
+    Fmi2Snapshot *snapshot = inst->allocator.allocate(1, sizeof *snapshot + size);
+    if (!snapshot) {
+        fmu_log(inst, FMU_LOG_ERROR, "out of memory for an FMU state of %zu bytes", size);
+        return NULL;
+    }
+    snapshot->size = size;
+    return snapshot;
+}
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     BEGIN(fmi2GetFMUstate, 0)
-    (void)FMUstate;
-    return unsupported(inst, "canGetAndSetFMUstate is false");
+    if (!state_supported(inst)) return fmi2Error;
+    if (!FMUstate) {
+        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
+        return fmi2Error;
+    }
+    const size_t size = fmu_state_size(inst);
+    Fmi2Snapshot *snapshot = *FMUstate;
+    /* an existing state is overwritten (FMI 2.0, 2.1.8) */
+    if (!snapshot || snapshot->size != size) {
+        Fmi2Snapshot *fresh = new_snapshot(inst, size);
+        if (!fresh) return fmi2Error;
+        if (snapshot) inst->allocator.release(snapshot);
+        snapshot = fresh;
+    }
+    fmu_state_write(inst, snapshot->bytes);
+    *FMUstate = snapshot;
+    return fmi2OK;
+}
+
+/* validate a snapshot's bytes for this instance, logging why not */
+static bool valid_bytes(FmuInstance *inst, const unsigned char *bytes, size_t size) {
+    char why[256];
+    if (fmu_state_check(inst, bytes, size, why, sizeof why)) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "FMU state refused: %s", why);
+    return false;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     BEGIN(fmi2SetFMUstate, 0)
-    (void)FMUstate;
-    return unsupported(inst, "canGetAndSetFMUstate is false");
+    if (!state_supported(inst)) return fmi2Error;
+    const Fmi2Snapshot *snapshot = FMUstate;
+    if (!snapshot) {
+        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
+        return fmi2Error;
+    }
+    if (!valid_bytes(inst, snapshot->bytes, snapshot->size)) return fmi2Error;
+    return fmu_state_restore(inst, snapshot->bytes, snapshot->size) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     BEGIN(fmi2FreeFMUstate, 0)
-    (void)FMUstate;
-    return unsupported(inst, "canGetAndSetFMUstate is false");
+    if (!state_supported(inst)) return fmi2Error;
+    if (!FMUstate) {
+        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
+        return fmi2Error;
+    }
+    if (*FMUstate) inst->allocator.release(*FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     BEGIN(fmi2SerializedFMUstateSize, 0)
-    (void)FMUstate;
-    (void)size;
-    return unsupported(inst, "canSerializeFMUstate is false");
+    if (!state_supported(inst)) return fmi2Error;
+    if (!FMUstate || !size) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", !FMUstate ? "FMUstate" : "size");
+        return fmi2Error;
+    }
+    *size = ((const Fmi2Snapshot *)FMUstate)->size;
+    return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     BEGIN(fmi2SerializeFMUstate, 0)
-    (void)FMUstate;
-    (void)serializedState;
-    (void)size;
-    return unsupported(inst, "canSerializeFMUstate is false");
+    if (!state_supported(inst)) return fmi2Error;
+    const Fmi2Snapshot *snapshot = FMUstate;
+    if (!snapshot || !serializedState) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", !snapshot ? "FMUstate" : "serializedState");
+        return fmi2Error;
+    }
+    if (size < snapshot->size) {
+        fmu_log(inst, FMU_LOG_ERROR, "size = %zu is too small: the state needs %zu bytes", size, snapshot->size);
+        return fmi2Error;
+    }
+    memcpy(serializedState, snapshot->bytes, snapshot->size);
+    return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     BEGIN(fmi2DeSerializeFMUstate, 0)
-    (void)serializedState;
-    (void)size;
-    (void)FMUstate;
-    return unsupported(inst, "canSerializeFMUstate is false");
+    if (!state_supported(inst)) return fmi2Error;
+    if (!FMUstate) {
+        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
+        return fmi2Error;
+    }
+    const unsigned char *bytes = (const unsigned char *)serializedState;
+    if (!valid_bytes(inst, bytes, size)) return fmi2Error;
+    Fmi2Snapshot *snapshot = new_snapshot(inst, size);
+    if (!snapshot) return fmi2Error;
+    memcpy(snapshot->bytes, bytes, size);
+    if (*FMUstate) inst->allocator.release(*FMUstate);
+    *FMUstate = snapshot;
+    return fmi2OK;
 }
+
+/* ---- directional derivatives ---- */
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
                                         const fmi2ValueReference vKnown_ref[], size_t nKnown,
                                         const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
     BEGIN(fmi2GetDirectionalDerivative, 0)
-    (void)vUnknown_ref;
-    (void)nUnknown;
-    (void)vKnown_ref;
-    (void)nKnown;
-    (void)dvKnown;
-    (void)dvUnknown;
-    return unsupported(inst, "providesDirectionalDerivative is false");
+    const FmuModelInfo *info = inst->info;
+    if (!info->provides_directional_derivative) return unsupported(inst, "providesDirectionalDerivative is false");
+    if ((nKnown > 0 && (!vKnown_ref || !dvKnown)) || (nUnknown > 0 && (!vUnknown_ref || !dvUnknown))) {
+        fmu_log(inst, FMU_LOG_ERROR, "NULL array with nKnown = %zu, nUnknown = %zu", nKnown, nUnknown);
+        return fmi2Error;
+    }
+    memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
+    for (size_t k = 0; k < nKnown; k++) {
+        const FmuVariable *v = fmu_variable(inst, FMU_REAL, vKnown_ref[k]);
+        bool state = false;
+        for (size_t i = 0; v && i < info->n_states; i++) state = state || info->state_vr[i] == v->vr;
+        if (!v || !(state || v->causality == FMU_INPUT)) {
+            fmu_log(inst, FMU_LOG_ERROR, "known vr %u is not a continuous state or input", vKnown_ref[k]);
+            return fmi2Error;
+        }
+        if (!isfinite(dvKnown[k])) {
+            fmu_log(inst, FMU_LOG_ERROR, "seed dvKnown[%zu] = %g for %s is not finite", k, dvKnown[k], v->name);
+            return fmi2Error;
+        }
+        inst->seed[v->vr] += dvKnown[k];
+    }
+    for (size_t k = 0; k < nUnknown; k++) {
+        if (!fmu_variable(inst, FMU_REAL, vUnknown_ref[k])) {
+            fmu_log(inst, FMU_LOG_ERROR, "unknown Real value reference %u", vUnknown_ref[k]);
+            return fmi2Error;
+        }
+    }
+    if (!fmu_directional_derivative(inst, inst->seed, inst->tangent)) return model_failed(inst);
+    for (size_t k = 0; k < nUnknown; k++) dvUnknown[k] = inst->tangent[vUnknown_ref[k]];
+    return fmi2OK;
 }
 
 /* ---- Model Exchange ---- */

@@ -87,10 +87,12 @@ static void *allocate(FmuInstance *inst, size_t count, size_t size) {
 }
 
 static bool ode_rhs(void *user, double t, const double *x, double *dx);
+static bool ode_jacobian(void *user, double t, const double *x, double *J);
 
 FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator allocator,
                               FmuLogSink sink, void *env, bool logging_on) {
     const FmuModelInfo *info = &fmu_model_info;
+    if (model_state_count > FMU_MAX_MODEL_STATE) return NULL;
     FmuInstance *inst = allocator.allocate(1, sizeof *inst);
     if (!inst) return NULL;
     inst->info = info;
@@ -110,10 +112,13 @@ FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator
     inst->workspace = allocate(inst, model_workspace_size, 1);
     inst->ode_x = allocate(inst, info->n_states, sizeof(double));
     inst->ode_atol = allocate(inst, info->n_states, sizeof(double));
+    inst->seed = allocate(inst, info->n_real, sizeof(double));
+    inst->tangent = allocate(inst, info->n_real, sizeof(double));
     bool ok = inst->name && inst->values.real && inst->values.integer && inst->values.boolean &&
-              inst->workspace && inst->ode_x && inst->ode_atol;
+              inst->workspace && inst->ode_x && inst->ode_atol && inst->seed && inst->tangent;
     if (ok && co_simulation && info->n_states > 0) {
-        inst->ode = ode_new(info->n_states, ode_rhs, inst);
+        inst->ode = ode_new(info->n_states, ode_rhs,
+                            info->provides_directional_derivative ? ode_jacobian : NULL, inst);
         ok = inst->ode != NULL;
     }
     if (!ok) {
@@ -129,6 +134,8 @@ void fmu_instance_free(FmuInstance *inst) {
     if (!inst) return;
     void (*release)(void *) = inst->allocator.release;
     ode_free(inst->ode);
+    release(inst->tangent);
+    release(inst->seed);
     release(inst->ode_atol);
     release(inst->ode_x);
     release(inst->workspace);
@@ -184,6 +191,30 @@ static bool ode_rhs(void *user, double t, const double *x, double *dx) {
     inst->values_dirty = true;
     if (!fmu_update(inst)) return false;
     for (size_t i = 0; i < info->n_states; i++) dx[i] = inst->values.real[info->derivative_vr[i]];
+    return true;
+}
+
+bool fmu_directional_derivative(FmuInstance *inst, const double *seed, double *tangent) {
+    if (!fmu_update(inst)) return false;
+    memcpy(tangent, seed, inst->info->n_real * sizeof *tangent);
+    return model_directional_derivative(inst->workspace, &inst->values, seed, tangent, inst);
+}
+
+/* Jacobian for CVODE, column by column from the model's directional derivatives */
+static bool ode_jacobian(void *user, double t, const double *x, double *J) {
+    FmuInstance *inst = user;
+    const FmuModelInfo *info = inst->info;
+    const size_t n = info->n_states;
+    (void)t;
+    for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
+    inst->values_dirty = true;
+    memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
+    for (size_t j = 0; j < n; j++) {
+        inst->seed[info->state_vr[j]] = 1.0;
+        if (!fmu_directional_derivative(inst, inst->seed, inst->tangent)) return false;
+        inst->seed[info->state_vr[j]] = 0.0;
+        for (size_t i = 0; i < n; i++) J[j * n + i] = inst->tangent[info->derivative_vr[i]];
+    }
     return true;
 }
 

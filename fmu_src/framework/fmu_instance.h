@@ -60,6 +60,7 @@ struct FmuInstance {
     FmuAllocator allocator;
     OdeSolver *ode;          /* Co-Simulation with continuous states only */
     double *ode_x, *ode_atol;
+    double *seed, *tangent;  /* work arrays of directional derivatives, one entry per Real */
     double last_successful_time;
 };
 
@@ -93,6 +94,11 @@ bool fmu_update(FmuInstance *instance);
 
 /* Co-Simulation: advance from instance->time by h, integrating continuous states. */
 bool fmu_advance(FmuInstance *instance, double h);
+
+/* Directional derivative of the calculated Reals along seed (one entry per Real vr,
+ * non-zero only at continuous states and inputs) into tangent (one entry per Real vr;
+ * states and inputs receive their seed). */
+bool fmu_directional_derivative(FmuInstance *instance, const double *seed, double *tangent);
 
 /* The relative tolerance in force: the importer's if it gave one, else `rtol`. */
 double fmu_relative_tolerance(const FmuInstance *instance);

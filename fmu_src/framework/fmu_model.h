@@ -46,6 +46,8 @@ typedef struct {
     size_t n_log_categories;
     bool model_exchange, co_simulation;
     int tolerance_vr;                   /* Real vr of the parameter `rtol`, or -1 */
+    bool provides_directional_derivative;
+    bool can_get_and_set_state;
 } FmuModelInfo;
 
 typedef struct {
@@ -77,6 +79,22 @@ bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log);
  * continuous states (if any) have been integrated; the inputs are those of the step.
  * Models without discrete behaviour return true. */
 bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log);
+
+/* Directional derivative of the calculated variables along `seed` (indexed like
+ * values->real, non-zero only at continuous states and inputs): write the tangent of
+ * every calculated Real variable into `tangent` at the same index. The values are up
+ * to date (model_calculate has run on them). Called only when the model description
+ * declares providesDirectionalDerivative. */
+bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
+                                  double *tangent, FmuInstance *log);
+
+/* Model state that is not in the variables (e.g. a mode that a hysteresis remembers),
+ * as model_state_count doubles, for FMU state snapshots and their serialization.
+ * model_set_state returns false, after logging, for values it cannot take. */
+#define FMU_MAX_MODEL_STATE 16   /* model_state_count may not exceed it */
+extern const size_t model_state_count;
+void model_get_state(const void *workspace, double *state);
+bool model_set_state(void *workspace, const double *state, FmuInstance *log);
 
 /* ---- services of the framework to models ---- */
 

@@ -16,6 +16,7 @@
 struct OdeSolver {
     size_t n;
     OdeRhs rhs;
+    OdeJacobian jac;
     void *user;
     SUNContext context;       /* one per solver: instances share nothing */
     void *cvode;
@@ -33,17 +34,29 @@ static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user_data) 
     return s->rhs(s->user, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot)) ? 0 : -1;
 }
 
+static int cvode_jacobian(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user_data,
+                          N_Vector tmp1, N_Vector tmp2, N_Vector tmp3) {
+    OdeSolver *s = user_data;
+    (void)fy;
+    (void)tmp1;
+    (void)tmp2;
+    (void)tmp3;
+    /* a dense SUNMatrix stores its columns contiguously: column-major, as OdeJacobian writes */
+    return s->jac(s->user, t, N_VGetArrayPointer(y), SUNDenseMatrix_Data(J)) ? 0 : -1;
+}
+
 /* CVODE reports its errors here instead of printing them to stderr */
 static void cvode_error(int code, const char *module, const char *function, char *msg, void *data) {
     OdeSolver *s = data;
     snprintf(s->last_error, sizeof s->last_error, "%s (%s, %s, flag %d)", msg, module, function, code);
 }
 
-OdeSolver *ode_new(size_t n, OdeRhs rhs, void *user) {
+OdeSolver *ode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user) {
     OdeSolver *s = calloc(1, sizeof *s);
     if (!s) return NULL;
     s->n = n;
     s->rhs = rhs;
+    s->jac = jacobian;
     s->user = user;
     if (SUNContext_Create(NULL, &s->context) != 0) { free(s); return NULL; }
     s->y = N_VNew_Serial((sunindextype)n, s->context);
@@ -81,6 +94,7 @@ static int start(OdeSolver *s, double t0) {
     if (flag >= 0) flag = CVodeSetUserData(s->cvode, s);
     if (flag >= 0) flag = CVodeSetErrHandlerFn(s->cvode, cvode_error, s);
     if (flag >= 0) flag = CVodeSetLinearSolver(s->cvode, s->linear_solver, s->jacobian);
+    if (flag >= 0 && s->jac) flag = CVodeSetJacFn(s->cvode, cvode_jacobian);
     if (flag >= 0) flag = CVodeSetMaxNumSteps(s->cvode, ODE_MAX_STEPS_PER_CALL);
     if (flag >= 0) s->started = true;
     return flag;

@@ -12,14 +12,18 @@
 /* dx = f(t, x); return false when f cannot be evaluated (the step then fails). */
 typedef bool (*OdeRhs)(void *user, double t, const double *x, double *dx);
 
+/* J = df/dx at (t, x), column-major n x n; return false when it cannot be evaluated. */
+typedef bool (*OdeJacobian)(void *user, double t, const double *x, double *J);
+
 typedef struct OdeSolver OdeSolver;
 
 typedef struct {
     long steps, rhs_evaluations, jacobian_evaluations;
 } OdeStats;
 
-/* Returns NULL when memory cannot be had. */
-OdeSolver *ode_new(size_t n, OdeRhs rhs, void *user);
+/* jacobian may be NULL: CVODE then approximates it by differences.
+ * Returns NULL when memory cannot be had. */
+OdeSolver *ode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user);
 void ode_free(OdeSolver *solver);
 
 /* Integrate x from t0 to t1 in place with relative tolerance rtol and absolute

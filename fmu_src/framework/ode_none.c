@@ -5,9 +5,10 @@
 
 #include "ode_cvode.h"
 
-OdeSolver *ode_new(size_t n, OdeRhs rhs, void *user) {
+OdeSolver *ode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user) {
     (void)n;
     (void)rhs;
+    (void)jacobian;
     (void)user;
     return NULL;
 }

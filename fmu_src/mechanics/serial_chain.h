@@ -89,4 +89,26 @@ double sc_energy(const SerialChain *chain, const SerialChainData *data, const do
 void sc_point_position(const SerialChain *chain, const SerialChainData *data, int link,
                        const double point[3], double out[3]);
 
+/* ---- derivatives (serial_chain_tangent.c); all need sc_kinematics at q ---- */
+
+/* Inverse dynamics and its directional derivative along (dq, dqd, dqdd):
+ * tau = ID(q, qd, qdd), dtau = dID. Without gravity when with_gravity is false. */
+void sc_inverse_dynamics_tangent(const SerialChain *chain, const SerialChainData *data, const double *qd,
+                                 const double *qdd, const double *dq, const double *dqd, const double *dqdd,
+                                 bool with_gravity, double *tau, double *dtau);
+
+/* Directional derivative of forward dynamics: dqdd for (dq, dqd, dtau), at the q, qd
+ * and result qdd of the last sc_forward_dynamics (whose factor of M it uses). */
+void sc_forward_dynamics_tangent(const SerialChain *chain, const SerialChainData *data, const double *qd,
+                                 const double *qdd, const double *dq, const double *dqd, const double *dtau,
+                                 double *dqdd);
+
+/* Directional derivative of sc_energy along (dq, dqd); needs data->M at q. */
+double sc_energy_tangent(const SerialChain *chain, const SerialChainData *data, const double *qd,
+                         const double *dq, const double *dqd);
+
+/* sc_point_position and its directional derivative along dq. */
+void sc_point_position_tangent(const SerialChain *chain, const SerialChainData *data, int link,
+                               const double point[3], const double *dq, double out[3], double tout[3]);
+
 #endif
