@@ -40,6 +40,14 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
                       r[VR_rtol]);
         ok = false;
     }
+    /* valid one by one, the masses and length can still overflow the inertia terms */
+    const double pole_inertia = r[VR_m2] * r[VR_l] * r[VR_l];
+    if (ok && !(isfinite(pole_inertia) && pole_inertia > 0.0 && isfinite(r[VR_m1] + r[VR_m2]))) {
+        fmu_log_error(log, "parameters m1 = %g, m2 = %g, l = %g are out of range: m2*l^2 = %g and m1 + m2 = %g "
+                           "must be finite and > 0",
+                      r[VR_m1], r[VR_m2], r[VR_l], pole_inertia, r[VR_m1] + r[VR_m2]);
+        ok = false;
+    }
     if (!ok) return false;
 
     const CartPoleParameters p = {r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa]};
@@ -62,24 +70,21 @@ bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
     double tip[3];
     const double tip_in_pole[3] = {r[VR_l], 0.0, 0.0};
     sc_point_position(&w->chain, &w->data, 1, tip_in_pole, tip);
+    const double energy = sc_energy(&w->chain, &w->data, qd);
 
+    /* huge but finite states can still overflow: say so, and keep the last good values */
+    if (!isfinite(qdd[0]) || !isfinite(qdd[1]) || !isfinite(energy) || !isfinite(tip[0]) || !isfinite(tip[2])) {
+        fmu_log_error(log, "the result is not finite (q1 = %g, q2 = %g, qd1 = %g, qd2 = %g, tau1 = %g, tau2 = %g)",
+                      q[0], q[1], qd[0], qd[1], tau[0], tau[1]);
+        return false;
+    }
     r[VR_der_q1] = qd[0];
     r[VR_der_q2] = qd[1];
     r[VR_der_qd1] = qdd[0];
     r[VR_der_qd2] = qdd[1];
-    r[VR_E] = sc_energy(&w->chain, &w->data, qd);
+    r[VR_E] = energy;
     r[VR_tip_x] = tip[2];   /* along the rail, z0 */
     r[VR_tip_y] = tip[0];   /* height above the pivot, x0 */
-
-    /* huge but finite states can still overflow: say so rather than return NaN */
-    static const unsigned calculated[] = {VR_der_qd1, VR_der_qd2, VR_E, VR_tip_x, VR_tip_y};
-    for (size_t k = 0; k < sizeof calculated / sizeof calculated[0]; k++) {
-        if (!isfinite(r[calculated[k]])) {
-            fmu_log_error(log, "the result is not finite (q1 = %g, q2 = %g, qd1 = %g, qd2 = %g, tau1 = %g, tau2 = %g)",
-                          q[0], q[1], qd[0], qd[1], tau[0], tau[1]);
-            return false;
-        }
-    }
     return true;
 }
 

@@ -79,9 +79,15 @@ bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
     double *r = values->real;
     const double x[4] = {r[VR_q1], r[VR_q2], r[VR_qd1], r[VR_qd2]};
     double energy_error;
-    (void)log;
-    w->mode = control_law_mode(&w->law, w->committed_mode, x);
-    r[VR_tau1] = control_law_force(&w->law, w->mode, x, &energy_error);
+    const ControlMode mode = control_law_mode(&w->law, w->committed_mode, x);
+    const double force = control_law_force(&w->law, mode, x, &energy_error);
+    if (!isfinite(force) || !isfinite(energy_error)) {
+        fmu_log_error(log, "the control law is not finite for q1 = %g, q2 = %g, qd1 = %g, qd2 = %g",
+                      x[0], x[1], x[2], x[3]);
+        return false;
+    }
+    w->mode = mode;
+    r[VR_tau1] = force;
     r[VR_tau2] = 0.0;
     r[VR_energy_error] = energy_error;
     values->integer[VR_mode] = (int)w->mode;

@@ -143,8 +143,12 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
         fmu_log(inst, FMU_LOG_ERROR, "categories is NULL but nCategories = %zu", nCategories);
         return fmi2Error;
     }
+    /* check every category before changing anything */
     for (size_t k = 0; k < nCategories; k++) {
-        if (!categories[k] || !fmu_enable_log_category(inst, categories[k], true)) {
+        bool known = false;
+        for (size_t j = 0; categories[k] && j < inst->info->n_log_categories; j++)
+            known = known || strcmp(categories[k], inst->info->log_categories[j]) == 0;
+        if (!known) {
             fmu_log(inst, FMU_LOG_ERROR, "unknown log category \"%s\"", categories[k] ? categories[k] : "(NULL)");
             return fmi2Error;
         }
@@ -341,16 +345,23 @@ static bool check_references(FmuInstance *inst, FmuType type, const fmi2ValueRef
     return true;
 }
 
-/* Values that depend on others are brought up to date before they are read. */
-static fmi2Status update_for_reading(FmuInstance *inst) {
-    if (inst->state == FMU_ERROR || inst->state == FMU_TERMINATED) return fmi2OK;
-    return fmu_update(inst) ? fmi2OK : model_failed(inst);
+/* Values that depend on others are brought up to date before they are read, in every
+ * state (after fmi2Terminate the final values must be readable). When they cannot be
+ * computed the read fails rather than hand out stale or non-finite numbers. */
+static fmi2Status update_for_reading(FmuInstance *inst, FmuType type, const fmi2ValueReference vr[], size_t nvr) {
+    bool calculated = vr == NULL;   /* NULL: the caller reads derivatives */
+    for (size_t k = 0; k < nvr && !calculated; k++) {
+        const FmuVariable *v = fmu_variable(inst, type, vr[k]);
+        calculated = v->initial == FMU_CALCULATED || v->causality == FMU_CALCULATED_PARAMETER;
+    }
+    if (!calculated || fmu_update(inst)) return fmi2OK;
+    return model_failed(inst);
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
     BEGIN(fmi2GetReal, 0)
     if (!check_references(inst, FMU_REAL, vr, nvr, value, false)) return fmi2Error;
-    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    if (update_for_reading(inst, FMU_REAL, vr, nvr) != fmi2OK) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) value[k] = inst->values.real[vr[k]];
     return fmi2OK;
 }
@@ -358,7 +369,7 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
     BEGIN(fmi2GetInteger, 0)
     if (!check_references(inst, FMU_INTEGER, vr, nvr, value, false)) return fmi2Error;
-    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    if (update_for_reading(inst, FMU_INTEGER, vr, nvr) != fmi2OK) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) value[k] = inst->values.integer[vr[k]];
     return fmi2OK;
 }
@@ -366,18 +377,24 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
     BEGIN(fmi2GetBoolean, 0)
     if (!check_references(inst, FMU_BOOLEAN, vr, nvr, value, false)) return fmi2Error;
-    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    if (update_for_reading(inst, FMU_BOOLEAN, vr, nvr) != fmi2OK) return fmi2Error;
     for (size_t k = 0; k < nvr; k++) value[k] = inst->values.boolean[vr[k]];
     return fmi2OK;
+}
+
+/* the models here have no String variables: every String access with nvr > 0 is refused */
+static fmi2Status no_strings(FmuInstance *inst, const fmi2ValueReference vr[], const void *value) {
+    if (!vr || !value)
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", !vr ? "vr" : "value");
+    else
+        fmu_log(inst, FMU_LOG_ERROR, "unknown String value reference %u: this FMU has no String variables", vr[0]);
+    return fmi2Error;
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
     BEGIN(fmi2GetString, 0)
     if (nvr == 0) return fmi2OK;
-    (void)value;
-    fmu_log(inst, FMU_LOG_ERROR, "unknown String value reference %u: this FMU has no String variables",
-            vr ? vr[0] : 0u);
-    return fmi2Error;
+    return no_strings(inst, vr, value);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
@@ -429,10 +446,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
     BEGIN(fmi2SetString, 0)
     if (nvr == 0) return fmi2OK;
-    (void)value;
-    fmu_log(inst, FMU_LOG_ERROR, "unknown String value reference %u: this FMU has no String variables",
-            vr ? vr[0] : 0u);
-    return fmi2Error;
+    return no_strings(inst, vr, value);
 }
 
 /* ---- FMU state (the byte format is in fmu_state.h) ---- */
@@ -683,7 +697,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     BEGIN(fmi2GetDerivatives, ME_ONLY)
     if (!state_array(inst, derivatives, nx, "derivatives")) return fmi2Error;
-    if (update_for_reading(inst) != fmi2OK) return fmi2Error;
+    if (update_for_reading(inst, FMU_REAL, NULL, 0) != fmi2OK) return fmi2Error;
     for (size_t i = 0; i < nx; i++) derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
     return fmi2OK;
 }

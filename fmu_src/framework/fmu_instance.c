@@ -195,9 +195,18 @@ static bool ode_rhs(void *user, double t, const double *x, double *dx) {
 }
 
 bool fmu_directional_derivative(FmuInstance *inst, const double *seed, double *tangent) {
+    const FmuModelInfo *info = inst->info;
     if (!fmu_update(inst)) return false;
-    memcpy(tangent, seed, inst->info->n_real * sizeof *tangent);
-    return model_directional_derivative(inst->workspace, &inst->values, seed, tangent, inst);
+    memcpy(tangent, seed, info->n_real * sizeof *tangent);
+    if (!model_directional_derivative(inst->workspace, &inst->values, seed, tangent, inst)) return false;
+    for (size_t k = 0; k < info->n_real; k++) {
+        if (!isfinite(tangent[k])) {
+            fmu_log(inst, FMU_LOG_ERROR, "the directional derivative of %s is not finite (%g)",
+                    info->variables[k].name, tangent[k]);
+            return false;
+        }
+    }
+    return true;
 }
 
 /* Jacobian for CVODE, column by column from the model's directional derivatives */
@@ -230,12 +239,14 @@ bool fmu_advance(FmuInstance *inst, double h) {
         char message[768];
         if (!ode_integrate(inst->ode, inst->time, inst->time + h, inst->ode_x, rtol,
                            inst->ode_atol, message, sizeof message)) {
-            /* the states stay at the start of the failed step */
+            /* the states stay at the start of the failed step, and so do the values
+             * computed from them (not those of CVODE's last trial) */
             for (size_t i = 0; i < info->n_states; i++)
                 inst->values.real[info->state_vr[i]] = inst->ode_x[i];
             inst->values_dirty = true;
             fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s",
                     inst->time, h, message);
+            fmu_update(inst);
             return false;
         }
         for (size_t i = 0; i < info->n_states; i++)

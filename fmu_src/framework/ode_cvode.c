@@ -1,5 +1,6 @@
 #include "ode_cvode.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,7 +12,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 
 /* a hard cap so that an absurd step size fails with a message instead of hanging */
-#define ODE_MAX_STEPS_PER_CALL 1000000L
+#define ODE_MAX_STEPS_PER_CALL 500000L
 
 struct OdeSolver {
     size_t n;
@@ -126,6 +127,20 @@ bool ode_integrate(OdeSolver *s, double t0, double t1, double *x, double rtol,
     s->stats.jacobian_evaluations += jac;
 
     if (!check(s, flag, "integration", message, size)) return false;
+    /* with derivatives near the overflow limit CVODE can "succeed" with steps of size 0 */
+    double last_step = 0.0;
+    CVodeGetLastStep(s->cvode, &last_step);
+    if (t != t1 || !(last_step > 0.0)) {
+        snprintf(message, size, "CVODE integration failed: it could not advance (last step %g, reached t = %.17g "
+                 "of %.17g); the derivatives are too large", last_step, t, t1);
+        return false;
+    }
+    for (size_t i = 0; i < s->n; i++) {
+        if (!isfinite(y[i])) {
+            snprintf(message, size, "CVODE integration failed: state %zu is not finite at t = %.17g", i, t1);
+            return false;
+        }
+    }
     memcpy(x, y, s->n * sizeof *x);
     return true;
 }

@@ -1,5 +1,6 @@
 /* Integration of the continuous states over one communication step with CVODE
- * (SUNDIALS, BDF with Newton iteration and a dense linear solver).
+ * (SUNDIALS: Adams-Moulton, the method for non-stiff problems at tight tolerances,
+ * with Newton iteration on a dense linear system).
  *
  * Each call starts CVODE afresh at t0, so a step's result depends only on
  * (t0, x, t1, tolerances) and on the right-hand side: no hidden history. */

@@ -1,0 +1,355 @@
+"""The declared interface of CartPole.fmu: what an importing tool sees before it
+runs anything. Checked against SPEC.md (names, causality, variability, units,
+start values), against FMPy's validator and dump, against the packaged files and
+the binary, and against the C tables generated from the XML."""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy.util import fmu_info
+from fmpy.validation import validate_fmu
+
+ROOT = Path(__file__).resolve().parents[1]
+GEN_HEADER = ROOT / "build" / "CartPole" / "gen" / "model_variables.h"
+
+# SPEC.md, "FMI interface": name -> (causality, allowed variabilities, unit, start)
+SPEC_VARIABLES = {
+    "m1": ("parameter", {"fixed", "tunable"}, "kg", 1.0),
+    "m2": ("parameter", {"fixed", "tunable"}, "kg", 0.5),
+    "l": ("parameter", {"fixed", "tunable"}, "m", 0.5),
+    "g": ("parameter", {"fixed", "tunable"}, "m/s2", 9.81),
+    "fp": ("parameter", {"fixed", "tunable"}, "N.s/m", 0.1),
+    "fa": ("parameter", {"fixed", "tunable"}, "N.m.s/rad", 0.01),
+    "q1": ("output", {"continuous"}, "m", 0.0),
+    "q2": ("output", {"continuous"}, "rad", 0.1),
+    "qd1": ("output", {"continuous"}, "m/s", 0.0),
+    "qd2": ("output", {"continuous"}, "rad/s", 0.0),
+    "tau1": ("input", {"continuous"}, "N", 0.0),
+    "tau2": ("input", {"continuous"}, "N.m", 0.0),
+}
+STATES = ["q1", "q2", "qd1", "qd2"]
+DERIVATIVES = [f"der({s})" for s in STATES]
+# "Further outputs (energy E, tip position, accelerations) are welcome under clear names."
+EXTRA_OUTPUTS = {"E": "J", "tip_x": "m", "tip_y": "m"}
+# Not in SPEC.md: CVODE's relative tolerance in Co-Simulation, declared as a parameter.
+EXTRA_PARAMETERS = {"rtol": 1e-12}
+
+# The 44 functions of FMI 2.0 (ME and CS): all of them, and nothing else, are exported.
+FMI2_FUNCTIONS = {
+    "fmi2GetTypesPlatform", "fmi2GetVersion", "fmi2SetDebugLogging", "fmi2Instantiate", "fmi2FreeInstance",
+    "fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode", "fmi2Terminate",
+    "fmi2Reset", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetString", "fmi2SetReal",
+    "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString", "fmi2GetFMUstate", "fmi2SetFMUstate",
+    "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize", "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate",
+    "fmi2GetDirectionalDerivative",
+    # Model Exchange
+    "fmi2EnterEventMode", "fmi2NewDiscreteStates", "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep", "fmi2SetTime", "fmi2SetContinuousStates", "fmi2GetDerivatives",
+    "fmi2GetEventIndicators", "fmi2GetContinuousStates", "fmi2GetNominalsOfContinuousStates",
+    # Co-Simulation
+    "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives", "fmi2DoStep", "fmi2CancelStep",
+    "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus",
+    "fmi2GetStringStatus",
+}
+
+
+@pytest.fixture(scope="module")
+def xml_root(fmu_path):
+    """The modelDescription.xml inside the FMU, as raw XML (attributes as written)."""
+    with zipfile.ZipFile(fmu_path) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+@pytest.fixture(scope="module")
+def raw_variables(xml_root):
+    return {sv.get("name"): sv for sv in xml_root.find("ModelVariables").findall("ScalarVariable")}
+
+
+@pytest.fixture(scope="module")
+def variables(model_description):
+    return {v.name: v for v in model_description.modelVariables}
+
+
+@pytest.fixture(scope="module")
+def binary(unzipdir) -> Path:
+    path = Path(unzipdir) / "binaries" / "linux64" / "CartPole.so"
+    assert path.is_file()
+    return path
+
+
+# ---- FMPy's view ----
+
+def test_fmpy_validation_reports_nothing(fmu_path):
+    assert validate_fmu(str(fmu_path)) == []
+
+
+def test_fmpy_cli_validate_finds_no_problems(fmu_path):
+    out = subprocess.run([sys.executable, "-m", "fmpy.cli", "validate", str(fmu_path)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "No problems found" in out.stdout
+
+
+def test_fmpy_dump_shows_the_declared_interface(fmu_path):
+    out = subprocess.run([sys.executable, "-m", "fmpy.cli", "info", str(fmu_path)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    assert re.search(r"FMI Version\s+2\.0", text)
+    assert re.search(r"FMI Type\s+Model Exchange, Co-Simulation", text)
+    assert re.search(r"Model Name\s+CartPole", text)
+    assert re.search(r"Continuous States\s+4\b", text)
+    assert re.search(r"Event Indicators\s+0\b", text)
+    assert re.search(r"Platforms\s+.*linux64", text)
+    lines = text.splitlines()
+    header = next(i for i, line in enumerate(lines) if line.split()[:2] == ["Name", "Causality"])
+    rows = {line.split()[0]: line.split() for line in lines[header + 1:] if line.strip()}
+    for name, (causality, _, unit, start) in SPEC_VARIABLES.items():
+        if causality == "parameter":
+            continue  # the default dump shows inputs and outputs
+        assert name in rows, f"{name} missing from fmpy info"
+        assert rows[name][1] == causality
+        assert float(rows[name][2]) == start
+        assert rows[name][3] == unit
+    for name, unit in EXTRA_OUTPUTS.items():
+        assert rows[name][1] == "output" and rows[name][2] == unit
+
+
+def test_fmu_info_with_all_causalities_lists_parameters_with_starts(fmu_path):
+    text = fmu_info(str(fmu_path), causalities=["parameter", "input", "output", "local"])
+    for name, (causality, _, unit, start) in SPEC_VARIABLES.items():
+        row = next((line.split() for line in text.splitlines() if line.split()[:1] == [name]), None)
+        assert row is not None, f"{name} not in fmu_info"
+        assert row[1] == causality and float(row[2]) == start and row[3] == unit
+    for name in DERIVATIVES:
+        assert re.search(rf"^\s*{re.escape(name)}\s+local\b", text, re.M)
+
+
+# ---- the model description against SPEC.md ----
+
+def test_model_identity(model_description):
+    md = model_description
+    assert md.fmiVersion == "2.0"
+    assert md.modelName == "CartPole"
+    assert md.modelExchange is not None and md.modelExchange.modelIdentifier == "CartPole"
+    assert md.coSimulation is not None and md.coSimulation.modelIdentifier == "CartPole"
+    assert re.fullmatch(r"\{[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}\}", md.guid)
+    assert md.numberOfEventIndicators == 0
+    assert md.numberOfContinuousStates == 4
+
+
+def test_declares_exactly_the_spec_variables(variables):
+    expected = set(SPEC_VARIABLES) | set(DERIVATIVES) | set(EXTRA_OUTPUTS) | set(EXTRA_PARAMETERS)
+    assert set(variables) == expected
+
+
+@pytest.mark.parametrize("name", list(SPEC_VARIABLES))
+def test_spec_variable(name, variables, raw_variables):
+    causality, variabilities, unit, start = SPEC_VARIABLES[name]
+    v = variables[name]
+    assert v.type == "Real"
+    assert v.causality == causality
+    assert v.variability in variabilities
+    assert v.unit == unit
+    assert v.start is not None and float(v.start) == start
+    raw = raw_variables[name]
+    if name in STATES:
+        assert raw.get("initial") == "exact", "states take their start values with initial=\"exact\""
+    if causality == "input":
+        assert raw.get("initial") is None  # FMI 2.0: inputs carry a start, never `initial`
+    if causality == "parameter":
+        assert raw.get("initial") in (None, "exact")
+
+
+def test_units_are_defined(model_description, variables):
+    defined = {u.name for u in model_description.unitDefinitions}
+    used = {v.unit for v in variables.values() if v.unit}
+    assert used <= defined
+
+
+@pytest.mark.parametrize("name,unit", list(EXTRA_OUTPUTS.items()))
+def test_extra_outputs_are_calculated(name, unit, variables, raw_variables):
+    v = variables[name]
+    assert (v.causality, v.variability, v.unit) == ("output", "continuous", unit)
+    assert raw_variables[name].get("initial") == "calculated"
+    assert v.start is None  # calculated variables have no start value
+
+
+def test_rtol_parameter(variables):
+    v = variables["rtol"]
+    assert (v.causality, v.variability) == ("parameter", "fixed")
+    assert float(v.start) == EXTRA_PARAMETERS["rtol"]
+
+
+def test_derivatives_are_linked_to_the_states(model_description, variables):
+    md = model_description
+    assert [u.variable.name for u in md.derivatives] == DERIVATIVES
+    for state, der in zip(STATES, DERIVATIVES):
+        v = variables[der]
+        assert v.derivative is variables[state]
+        assert (v.causality, v.variability) == ("local", "continuous")
+        assert v.start is None
+
+
+def test_derivative_dependencies(model_description):
+    deps = {u.variable.name: {d.name for d in (u.dependencies or [])} for u in model_description.derivatives}
+    assert deps["der(q1)"] == {"qd1"}
+    assert deps["der(q2)"] == {"qd2"}
+    for name in ("der(qd1)", "der(qd2)"):
+        assert deps[name] == {"q2", "qd1", "qd2", "tau1", "tau2"}
+
+
+def test_outputs_and_initial_unknowns(model_description):
+    md = model_description
+    assert [u.variable.name for u in md.outputs] == STATES + list(EXTRA_OUTPUTS)
+    assert {u.variable.name for u in md.initialUnknowns} == set(DERIVATIVES) | set(EXTRA_OUTPUTS)
+
+
+def test_source_files_and_capabilities(xml_root):
+    me, cs = xml_root.find("ModelExchange"), xml_root.find("CoSimulation")
+    me_files = [f.get("name") for f in me.iter("File")]
+    cs_files = [f.get("name") for f in cs.iter("File")]
+    assert me_files == cs_files and "fmi2_api.c" in me_files
+    for flag in ("canGetAndSetFMUstate", "canSerializeFMUstate", "providesDirectionalDerivative"):
+        # optional capabilities: either value, but both interfaces agree (one binary serves both)
+        assert me.get(flag) in ("true", "false") and me.get(flag) == cs.get(flag), flag
+    for element in (me, cs):
+        if element.get("canSerializeFMUstate") == "true":  # FMI 2.0: serializing needs get/set
+            assert element.get("canGetAndSetFMUstate") == "true"
+    assert cs.get("canRunAsynchronuously") == "false"
+    assert cs.get("canHandleVariableCommunicationStepSize") == "true"
+    assert cs.get("canInterpolateInputs") == "false"
+    assert cs.get("maxOutputDerivativeOrder") == "0"
+
+
+def test_log_categories(model_description):
+    names = {c.name if hasattr(c, "name") else c for c in model_description.logCategories}
+    assert {"logStatusError", "logStatusWarning", "logEvents", "logCalls"} <= names
+
+
+# ---- the packaged FMU ----
+
+def test_fmu_contents(fmu_path, xml_root):
+    with zipfile.ZipFile(fmu_path) as z:
+        names = set(z.namelist())
+        assert z.testzip() is None
+        assert z.read("modelDescription.xml") == (ROOT / "modelDescription.xml").read_bytes()
+        documentation = z.read("documentation/index.html").decode()
+        licences = [n for n in names if n.startswith("documentation/licenses/") and "SUNDIALS" in n]
+        licence_text = b"".join(z.read(n) for n in licences).decode(errors="replace")
+    assert "modelDescription.xml" in names
+    assert "binaries/linux64/CartPole.so" in names
+    assert "documentation/index.html" in names
+    declared = {f.get("name") for f in xml_root.find("ModelExchange").iter("File")}
+    assert {f"sources/{n}" for n in declared} <= names, "every <SourceFiles> entry is shipped"
+    assert {n for n in names if n.startswith("sources/") and n.endswith(".c")} == {f"sources/{n}" for n in declared}
+    assert "<html" in documentation.lower() and "CartPole" in documentation
+    assert licences, "the statically linked SUNDIALS needs its licence in the FMU"
+    assert "Redistribution and use in source and binary forms" in licence_text
+    assert "Lawrence Livermore" in licence_text
+
+
+def test_binary_exports_only_the_fmi2_functions(binary):
+    out = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True,
+                         check=True, timeout=30).stdout
+    exported = {line.split()[-1] for line in out.splitlines() if line.strip()}
+    assert exported == FMI2_FUNCTIONS
+
+
+def test_binary_needs_only_libc_and_libm(binary):
+    out = subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True, check=True,
+                         timeout=30).stdout
+    needed = set(re.findall(r"\(NEEDED\)\s+Shared library: \[([^\]]+)\]", out))
+    assert needed and needed <= {"libc.so.6", "libm.so.6"}
+    assert "RPATH" not in out and "RUNPATH" not in out
+
+
+# ---- the generated C tables agree with the XML ----
+
+def c_name(name: str) -> str:
+    ident = re.sub(r"[^0-9A-Za-z_]+", "_", name).strip("_")
+    return "v_" + ident if not ident or ident[0].isdigit() else ident
+
+
+def parse_vr_header(text: str) -> dict[str, int]:
+    return {m.group(1): int(m.group(2)) for m in re.finditer(r"#define VR_(\w+) (\d+)u?\b", text)}
+
+
+@pytest.mark.parametrize("where", ["build", "fmu"])
+def test_generated_header_agrees_with_the_xml(where, fmu_path, model_description):
+    if where == "build":
+        if not GEN_HEADER.exists():
+            pytest.skip("build/ was cleaned")  # the shipped copy is still checked
+        text = GEN_HEADER.read_text()
+    else:
+        with zipfile.ZipFile(fmu_path) as z:
+            text = z.read("sources/model_variables.h").decode()
+    constants = parse_vr_header(text)
+    expected = {c_name(v.name): v.valueReference for v in model_description.modelVariables}
+    assert constants == expected
+
+
+def test_generated_table_agrees_with_the_xml(fmu_path, model_description):
+    with zipfile.ZipFile(fmu_path) as z:
+        text = z.read("sources/model_variables.c").decode()
+    assert f'"{model_description.guid}"' in text
+    rows = re.findall(r'\{"([^"]+)", FMU_REAL, (\d+)u, FMU_(\w+), FMU_(\w+), FMU_(\w+), ([^}]+)\}', text)
+    assert len(rows) == len(model_description.modelVariables)
+    by_name = {v.name: v for v in model_description.modelVariables}
+    for name, vr_, causality, variability, initial, start in rows:
+        v = by_name[name]
+        assert int(vr_) == v.valueReference
+        assert causality.lower().replace("_", "") == v.causality.lower()
+        assert variability.lower() == v.variability
+        if v.start is not None:
+            assert float(start) == float(v.start)
+
+
+# ---- reproducible build ----
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _build(tree: Path) -> Path:
+    out = subprocess.run([sys.executable, str(tree / "build.py")], cwd=tree, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 0, f"build.py failed:\n{out.stdout}\n{out.stderr}"
+    return tree / "dist" / "CartPole.fmu"
+
+
+@pytest.fixture(scope="module")
+def two_builds(tmp_path_factory) -> tuple[dict[str, str], dict[str, str]]:
+    """sha256 of every FMU build.py writes, after a first and a second run in a copy
+    of the project: dist/, which the other tests use, is never rewritten mid-run."""
+    tree = tmp_path_factory.mktemp("rebuild") / "project"
+    shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "__pycache__", ".pytest_cache", "*.fmu", "*.ssp"))
+
+    def build() -> dict[str, str]:
+        fmu = _build(tree)
+        return {p.name: _sha256(p) for p in sorted(fmu.parent.glob("*.fmu"))}
+
+    return build(), build()
+
+
+def test_build_is_idempotent(two_builds):
+    first, second = two_builds
+    assert "CartPole.fmu" in first
+    assert first == second, "running build.py again changed an FMU"
+
+
+def test_dist_equals_a_fresh_build(two_builds, fmu_path):
+    """The build does not depend on where the tree lives, and dist/ is not stale."""
+    assert two_builds[0]["CartPole.fmu"] == _sha256(fmu_path), (
+        "dist/CartPole.fmu differs from a fresh build of the same sources: "
+        "dist/ is stale (run build.py first, as scripts/test.sh does) or the build depends on its location")
