@@ -481,6 +481,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
         fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
         return fmi2Error;
     }
+    /* the snapshot holds current values, not those of before the last set */
+    if (inst->state != FMU_INSTANTIATED && inst->state != FMU_ERROR && !fmu_update(inst)) return model_failed(inst);
     const size_t size = fmu_state_size(inst);
     Fmi2Snapshot *snapshot = *FMUstate;
     /* an existing state is overwritten (FMI 2.0, 2.1.8) */

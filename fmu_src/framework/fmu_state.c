@@ -131,10 +131,13 @@ void fmu_state_write(const FmuInstance *inst, unsigned char *out) {
     put_u32(&w, crc32(out, size - 4));
 }
 
-static bool known_state(uint32_t s) {
-    return s == FMU_INSTANTIATED || s == FMU_INITIALIZATION_MODE || s == FMU_EVENT_MODE ||
-           s == FMU_CONTINUOUS_TIME_MODE || s == FMU_STEP_COMPLETE || s == FMU_STEP_FAILED ||
-           s == FMU_STEP_CANCELED || s == FMU_TERMINATED || s == FMU_ERROR;
+/* a life-cycle state of this interface's state machine */
+static bool known_state(uint32_t s, bool co_simulation) {
+    const uint32_t common = FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_TERMINATED | FMU_ERROR;
+    const uint32_t own = co_simulation ? (FMU_STEP_COMPLETE | FMU_STEP_FAILED | FMU_STEP_CANCELED)
+                                       : (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE);
+    /* exactly one bit, and one of ours */
+    return s != 0 && (s & (s - 1)) == 0 && (s & (common | own)) != 0;
 }
 
 #define REFUSE(...)                                \
@@ -163,7 +166,8 @@ bool fmu_state_check(const FmuInstance *inst, const unsigned char *bytes, size_t
                                                    info->model_identifier);
     if (get_u32(&r) != (inst->co_simulation ? 1u : 0u))
         REFUSE("the state was saved by a %s instance", inst->co_simulation ? "Model Exchange" : "Co-Simulation");
-    if (!known_state(get_u32(&r))) REFUSE("unknown life-cycle state");
+    if (!known_state(get_u32(&r), inst->co_simulation))
+        REFUSE("the life-cycle state is not one of %s", inst->co_simulation ? "Co-Simulation" : "Model Exchange");
     get_u32(&r);
     for (int k = 0; k < 5; k++) get_f64(&r);
     if (get_u32(&r) != info->n_real || !take(&r, 8 * info->n_real)) REFUSE("wrong number of Real values");
