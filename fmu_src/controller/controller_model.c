@@ -16,6 +16,12 @@ typedef struct {
 const size_t model_workspace_size = sizeof(ControllerWorkspace);
 
 #define PI 3.14159265358979323846
+/* Measured states beyond this magnitude are treated as this magnitude: far outside any
+ * physical motion of the cart-pole, and small enough that no term of the law overflows,
+ * so the force stays defined (and saturated) for every finite input. */
+#define INPUT_LIMIT 1e6
+
+static double saturate(double x) { return x > INPUT_LIMIT ? INPUT_LIMIT : x < -INPUT_LIMIT ? -INPUT_LIMIT : x; }
 
 static bool at_least(FmuInstance *log, const char *name, double value, double bound, bool strict) {
     if (isfinite(value) && (strict ? value > bound : value >= bound)) return true;
@@ -77,7 +83,8 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
 bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
     double *r = values->real;
-    const double x[4] = {r[VR_q1], r[VR_q2], r[VR_qd1], r[VR_qd2]};
+    /* angles are wrapped inside the law, so only the rates and position saturate */
+    const double x[4] = {saturate(r[VR_q1]), r[VR_q2], saturate(r[VR_qd1]), saturate(r[VR_qd2])};
     double energy_error;
     const ControlMode mode = control_law_mode(&w->law, w->committed_mode, x);
     const double force = control_law_force(&w->law, mode, x, &energy_error);

@@ -1,0 +1,674 @@
+"""Co-simulation of the closed loop (dist/CartPoleLoop.ssp: CartPole + CartPoleController)
+with the FMPy master of examples/cosim.py (Gauss-Seidel and Jacobi coupling) and with
+libcosim; the controller FMU on its own (refused inputs and parameters, the LQR gain,
+the force limit, the mode hysteresis, angle wrapping); and the clear errors for bad
+system descriptions."""
+
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from conftest import LogCapture, capturing_callbacks
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "examples"))
+sys.path.insert(0, str(ROOT / "examples" / "cosim"))
+import cosim  # noqa: E402  examples/cosim.py
+import libcosim_runner  # noqa: E402
+import ssp as sspmod  # noqa: E402
+
+CONTROLLER_FMU = ROOT / "dist" / "CartPoleController.fmu"
+STEP = 0.01
+U_MAX = 20.0
+STATE = ("q1", "q2", "qd1", "qd2")
+PLANT_PARAMETERS = ("m2", "l", "fp", "fa")
+
+
+# ---- fixtures ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def controller_fmu_path(fmu_path) -> Path:
+    if not CONTROLLER_FMU.exists():
+        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
+    return CONTROLLER_FMU
+
+
+@pytest.fixture(scope="session")
+def ssp_path(fmu_path, controller_fmu_path) -> Path:
+    """dist/CartPoleLoop.ssp, built afresh from dist/*.fmu and examples/cosim/SystemStructure.ssd."""
+    return sspmod.build_ssp(ROOT / "dist")
+
+
+@pytest.fixture(scope="session")
+def master(ssp_path):
+    """One FMPy master for the whole session: every run resets the same two instances."""
+    with cosim.FmpyMaster(ssp_path) as m:
+        yield m
+
+
+@pytest.fixture(scope="session")
+def default_runs(master, ssp_path) -> dict[str, np.ndarray]:
+    """From rest hanging straight down, default parameters, 10 ms steps, 12 s."""
+    return {
+        "fmpy-gauss-seidel": master.run(12.0, STEP, coupling="gauss-seidel"),
+        "fmpy-jacobi": master.run(12.0, STEP, coupling="jacobi"),
+        "libcosim": libcosim_runner.run_libcosim(ssp_path, 12.0, STEP),
+    }
+
+
+@pytest.fixture(scope="session")
+def controller_md(controller_fmu_path):
+    return read_model_description(str(controller_fmu_path))
+
+
+@pytest.fixture(scope="session")
+def cvr(controller_md) -> dict[str, int]:
+    return {v.name: v.valueReference for v in controller_md.modelVariables}
+
+
+@pytest.fixture(scope="session")
+def controller_unzipdir(controller_fmu_path, tmp_path_factory) -> str:
+    return extract(str(controller_fmu_path), unzipdir=str(tmp_path_factory.mktemp("CartPoleController")))
+
+
+class Controller:
+    """A CartPoleController co-simulation instance with its log captured."""
+
+    def __init__(self, fmu, log, vr):
+        self.fmu, self.log, self.vr, self.t = fmu, log, vr, 0.0
+
+    def set_state(self, x):
+        self.fmu.setReal([self.vr[n] for n in STATE], [float(v) for v in x])
+
+    def tau1(self) -> float:
+        return self.fmu.getReal([self.vr["tau1"]])[0]
+
+    def mode(self) -> int:
+        return self.fmu.getInteger([self.vr["mode"]])[0]
+
+    def outputs(self, x) -> tuple[int, float, float]:
+        self.set_state(x)
+        tau1, energy = self.fmu.getReal([self.vr["tau1"], self.vr["energy_error"]])
+        return self.mode(), tau1, energy
+
+    def step(self):
+        self.fmu.doStep(self.t, STEP)
+        self.t += STEP
+
+    def commit(self, x):
+        """Enter the mode that the hysteresis gives for x, and commit it with a step."""
+        self.set_state(x)
+        self.step()
+
+    def gains(self) -> np.ndarray:
+        return np.array(self.fmu.getReal([self.vr[f"K_{n}"] for n in STATE]))
+
+
+@pytest.fixture
+def make_controller(controller_md, controller_unzipdir, cvr):
+    """make_controller(params, initialize=True) -> Controller, freed afterwards."""
+    created = []
+
+    def make(params: dict | None = None, initialize: bool = True) -> Controller:
+        log = LogCapture()
+        fmu = FMU2Slave(guid=controller_md.guid, unzipDirectory=controller_unzipdir,
+                        modelIdentifier="CartPoleController", instanceName="controller")
+        fmu._test_callbacks = capturing_callbacks(log)
+        fmu.instantiate(loggingOn=True, callbacks=fmu._test_callbacks)
+        created.append(fmu)
+        for name, value in (params or {}).items():
+            fmu.setReal([cvr[name]], [value])
+        if initialize:
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+        return Controller(fmu, log, cvr)
+
+    yield make
+    for fmu in created:
+        try:
+            fmu.freeInstance()
+        except Exception:
+            pass
+
+
+def assert_swings_up_and_holds(r: np.ndarray, catch_by: float, cart_limit: float, u_max: float, what: str):
+    caught = cosim.catch_time(r)
+    assert caught is not None and caught < catch_by, (
+        f"{what}: not caught upright before {catch_by} s (catch time {caught}); final wrap(q2) = "
+        f"{cosim.wrap(r['plant.q2'][-1]):+.3g}, qd2 = {r['plant.qd2'][-1]:+.3g}")
+    assert r["time"][-1] - caught >= 2.0 - 1e-9, f"{what}: held for less than 2 s"
+    tau = r["plant.tau1"]
+    assert np.all(np.isfinite(tau)) and np.max(np.abs(tau)) <= u_max, \
+        f"{what}: |tau1| reached {np.max(np.abs(tau))} > u_max = {u_max}"
+    assert np.max(np.abs(r["plant.q1"])) < cart_limit, \
+        f"{what}: cart left +-{cart_limit} m (max |q1| = {np.max(np.abs(r['plant.q1'])):.3f})"
+    # and the balance mode is what holds it
+    assert np.all(r["controller.mode"][r["time"] >= caught] == 1), f"{what}: not in balance mode after the catch"
+
+
+# ---- the loop from rest hanging straight down -----------------------------------------------
+
+@pytest.mark.parametrize("runner", ["fmpy-gauss-seidel", "fmpy-jacobi", "libcosim"])
+def test_swings_up_from_rest_and_holds(default_runs, runner):
+    r = default_runs[runner]
+    # it starts from the SSP's start values: hanging straight down at rest, exactly
+    assert r["plant.q2"][0] == math.pi and r["plant.qd2"][0] == 0.0 and r["plant.qd1"][0] == 0.0
+    assert r["plant.q1"][0] == 0.0
+    assert len(r) == 1201 and r["time"][-1] == pytest.approx(12.0, abs=1e-12)
+    assert np.allclose(np.diff(r["time"]), STEP, atol=1e-12)
+    assert_swings_up_and_holds(r, catch_by=10.0, cart_limit=2.0, u_max=U_MAX, what=runner)
+    # the swing-up really needs the pumping: the pole went through more than a quarter turn
+    assert np.ptp(r["plant.q2"]) > math.pi / 2
+
+
+def test_gauss_seidel_catch_numbers(default_runs):
+    """The numbers the lead's quick loop measured: caught at ~3.7 s, max |q1| 0.8 m, max |tau1| 18.8 N."""
+    r = default_runs["fmpy-gauss-seidel"]
+    assert cosim.catch_time(r) == pytest.approx(3.72, abs=0.05)
+    assert np.max(np.abs(r["plant.q1"])) == pytest.approx(0.80, abs=0.02)
+    assert np.max(np.abs(r["plant.tau1"])) == pytest.approx(18.8, abs=0.1)
+
+
+def test_libcosim_and_fmpy_jacobi_agree(default_runs):
+    """Same coupling semantics, different engines: the same trajectory to 1e-9, in every
+    connector (Real and the Integer mode)."""
+    a, b = default_runs["libcosim"], default_runs["fmpy-jacobi"]
+    assert a.dtype == b.dtype
+    for name in a.dtype.names:
+        gap = np.max(np.abs(a[name].astype(float) - b[name].astype(float)))
+        assert gap <= 1e-9, f"{name}: libcosim and the FMPy master (jacobi) differ by {gap:.3g}"
+    # libcosim handles the Integer output: both modes appear and it switches once
+    assert set(np.unique(a["controller.mode"])) == {0, 1}
+
+
+def test_gauss_seidel_and_jacobi_differ_by_the_one_step_delay(default_runs):
+    gs, ja = default_runs["fmpy-gauss-seidel"], default_runs["fmpy-jacobi"]
+    f_x0 = gs["controller.tau1"][0]
+    # Gauss-Seidel: the force at t_k is the controller's answer to x_k, no delay
+    assert gs["plant.tau1"][0] == f_x0 and gs["plant.tau1"][1] != f_x0
+    assert np.array_equal(gs["controller.q2"], gs["plant.q2"])
+    # Jacobi: initialization settles f(x0); the first two steps apply it, then the force lags one step
+    assert ja["plant.tau1"][0] == f_x0 and ja["plant.tau1"][1] == f_x0
+    assert ja["plant.tau1"][2] != f_x0
+    assert np.array_equal(ja["controller.q2"], ja["plant.q2"])
+    # different semantics, visibly different trajectories; both succeed (tests above)
+    assert np.max(np.abs(gs["plant.q2"] - ja["plant.q2"])) > 0.1
+
+
+def test_master_reuses_its_instances(master):
+    first = master.run(1.0, STEP, {"plant.q2": 2.0})
+    master.run(0.5, STEP, {"plant.q2": -1.0, "controller.u_max": 3.0})
+    again = master.run(1.0, STEP, {"plant.q2": 2.0})
+    assert np.array_equal(first, again)
+    assert first["plant.q2"][0] == 2.0
+
+
+def test_libcosim_applies_the_ssp_parameter_bindings(ssp_path, tmp_path):
+    """libcosim applies the SSP's parameter values itself: with u_max = 12 in the
+    controller's binding, the force saturates at 12 N, not at 20 N."""
+    variant = sspmod.rewrite_ssp(ssp_path, tmp_path / "umax12.ssp",
+                                 lambda s: s.replace('name="u_max"><ssv:Real value="20.0"',
+                                                     'name="u_max"><ssv:Real value="12.0"'))
+    r = libcosim_runner.run_libcosim(variant, 3.0, STEP)
+    assert np.max(np.abs(r["plant.tau1"])) == 12.0
+    assert np.array_equal(r, cosim.run_fmpy(variant, 3.0, STEP, coupling="jacobi"))
+
+
+def test_libcosim_drops_start_values_of_outputs(ssp_path):
+    """Documented limitation: libcosim applies SSP values only to parameters and inputs,
+    so it would start the plant at the FMU's default q2 = 0.1; the libcosim runner sets
+    the SSP's q2 = pi through libcosim's initial-value API instead (the tests above)."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimObserver import CosimObserver
+
+    execution = libcosim_runner.load_execution(ssp_path, STEP)
+    plant = {i.name.decode(): i.index for i in execution.slave_infos()}["plant"]
+    observer = CosimObserver.create_time_series(buffer_size=4)
+    execution.add_observer(observer)
+    observer.start_time_series(plant, 8, CosimVariableType.REAL)  # q2
+    assert execution.step(1)
+    values, _ = libcosim_runner._samples(observer, "Real", plant, 8, 2)
+    assert values[0] == 0.1
+
+
+# ---- random cases ---------------------------------------------------------------------------
+
+def random_cases(n: int = 24, seed: int = 12345) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    cases = []
+    for _ in range(n):
+        cases.append(dict(q2=rng.uniform(-math.pi, math.pi), qd2=rng.uniform(-2, 2), qd1=rng.uniform(-0.5, 0.5),
+                          m2=rng.uniform(0.1, 1), l=rng.uniform(0.3, 1), fp=rng.uniform(0, 0.2),
+                          fa=rng.uniform(0, 0.02)))
+    return cases
+
+
+CASES = random_cases()
+
+
+def start_values(case: dict) -> dict:
+    values = {f"plant.{n}": case[n] for n in ("q2", "qd2", "qd1")}
+    for name in PLANT_PARAMETERS:                    # the controller is told the plant it drives
+        values[f"plant.{name}"] = values[f"controller.{name}"] = case[name]
+    return values
+
+
+def case_text(i: int, case: dict) -> str:
+    return f"case {i}: " + ", ".join(f"{k}={v:.4g}" for k, v in case.items())
+
+
+@pytest.mark.parametrize("i", range(len(CASES)))
+def test_random_case_fmpy_gauss_seidel(master, i):
+    case = CASES[i]
+    r = master.run(17.0, STEP, start_values(case))
+    assert r["plant.q2"][0] == case["q2"] and r["plant.qd2"][0] == case["qd2"]
+    assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=3.0, u_max=U_MAX, what=case_text(i, case))
+
+
+# libcosim couples Jacobi-style: the controller acts 10 ms late (see examples/cosim.py)
+LIBCOSIM_FAILS = {
+    16: "with the one-step delay of Jacobi coupling (libcosim) the controller needs 24.45 s to catch this "
+        "heavy, short pendulum (m2 = 0.926 kg, l = 0.385 m; q2(0) = 2.409, qd2(0) = 1.789, qd1(0) = -0.473, "
+        "fp = 0.150, fa = 0.0179): repeated swing-ups overshoot; Gauss-Seidel catches it at 4.06 s",
+}
+
+
+@pytest.mark.parametrize("i", [pytest.param(i, marks=pytest.mark.xfail(strict=True, reason=LIBCOSIM_FAILS[i]))
+                               if i in LIBCOSIM_FAILS else i for i in range(len(CASES))])
+def test_random_case_libcosim(ssp_path, i):
+    case = CASES[i]
+    r = libcosim_runner.run_libcosim(ssp_path, 17.0, STEP, start_values(case))
+    assert r["plant.q2"][0] == case["q2"]
+    assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=3.0, u_max=U_MAX, what=case_text(i, case))
+
+
+@pytest.mark.parametrize("i", [1, 16])
+def test_random_case_jacobi_engines_agree(master, ssp_path, i):
+    """Long chaotic swing-ups too: the FMPy master with jacobi coupling reproduces
+    libcosim to 1e-9 (it uses libcosim's nanosecond time grid)."""
+    values = start_values(CASES[i])
+    a = libcosim_runner.run_libcosim(ssp_path, 17.0, STEP, values)
+    b = master.run(17.0, STEP, values, coupling="jacobi")
+    for name in ("plant.q1", "plant.q2", "plant.qd1", "plant.qd2", "plant.tau1", "controller.mode"):
+        assert np.max(np.abs(a[name].astype(float) - b[name].astype(float))) <= 1e-9, name
+
+
+# ---- bad system descriptions ----------------------------------------------------------------
+
+def broken(ssp_path, tmp_path, old: str, new: str, count: int = 1) -> Path:
+    def edit(text):
+        assert old in text, old
+        return text.replace(old, new, count)
+    return sspmod.rewrite_ssp(ssp_path, tmp_path / "broken.ssp", edit)
+
+
+BAD_DESCRIPTIONS = {
+    "unknown variable": (
+        'startElement="plant" startConnector="q2"', 'startElement="plant" startConnector="q3"',
+        r"connection start plant\.q3: CartPole\.fmu has no variable named 'q3'",
+        r"No connector named: 'q3' in Component 'plant'"),
+    "unknown component": (
+        'endElement="controller" endConnector="qd1"', 'endElement="ctrl" endConnector="qd1"',
+        r"no component named 'ctrl'", r"No component named: 'ctrl'"),
+    "output to output": (
+        'startElement="controller" startConnector="tau1" endElement="plant" endConnector="tau1"',
+        'startElement="controller" startConnector="tau1" endElement="plant" endConnector="q1"',
+        r"controller\.tau1 -> plant\.q1: causality mismatch, output -> output",
+        r"Cannot establish connection between variables controller:tau1 and plant:q1"),
+    "input to input": (
+        'startElement="plant" startConnector="q1" endElement="controller" endConnector="q1"',
+        'startElement="plant" startConnector="tau2" endElement="controller" endConnector="q1"',
+        r"plant\.tau2 -> controller\.q1: causality mismatch, input -> input", None),
+    "connector kind": (
+        '<ssd:Connector name="tau1" kind="output"><ssc:Real unit="N"/></ssd:Connector>',
+        '<ssd:Connector name="tau1" kind="input"><ssc:Real unit="N"/></ssd:Connector>',
+        r"component 'controller' \(CartPoleController\.fmu\): connector 'tau1' is declared kind='input' but "
+        r"the FMU variable has causality 'output'", None),
+    "undeclared connector": (
+        '<ssd:Connector name="qd2" kind="input"><ssc:Real unit="rad/s"/></ssd:Connector>', '',
+        r"'qd2' is not declared as a connector of component 'controller'", r"No connector named: 'qd2'"),
+    "unknown parameter": (
+        '<ssv:Parameter name="u_max">', '<ssv:Parameter name="u_limit">',
+        r"component 'controller' .*parameter binding sets 'u_limit', which names no variable", None),
+    "start value of a calculated output": (
+        '<ssv:Parameter name="u_max"><ssv:Real value="20.0" unit="N"/></ssv:Parameter>',
+        '<ssv:Parameter name="tau1"><ssv:Real value="1.0" unit="N"/></ssv:Parameter>',
+        r"controller\.tau1 \(causality output, initial calculated\) cannot be given a start value", None),
+    "input fed twice": (
+        'startElement="controller" startConnector="tau2" endElement="plant" endConnector="tau2"',
+        'startElement="controller" startConnector="tau2" endElement="plant" endConnector="tau1"',
+        r"input plant\.tau1 is fed by two connections", None),
+    "not SSP 1.0": (
+        '<ssd:Connector name="q1" kind="output">', '<ssd:Connector name="q1" kind="sideways">',
+        r"does not follow the SSP 1\.0 schema: line \d+: .*'sideways'", None),
+}
+
+
+@pytest.mark.parametrize("problem", list(BAD_DESCRIPTIONS))
+def test_bad_description_is_refused_clearly(ssp_path, tmp_path, problem):
+    old, new, ours, _ = BAD_DESCRIPTIONS[problem]
+    bad = broken(ssp_path, tmp_path, old, new)
+    with pytest.raises(sspmod.SspError, match=ours):
+        sspmod.load_ssp(bad)
+    with pytest.raises(sspmod.SspError, match=ours):      # what the FMPy runner raises
+        cosim.run_fmpy(bad, 1.0, STEP)
+
+
+@pytest.mark.parametrize("problem", [p for p, v in BAD_DESCRIPTIONS.items() if v[3] is not None])
+def test_libcosim_refuses_bad_description_clearly(ssp_path, tmp_path, problem):
+    """libcosim's own SSP loader errors cleanly too; the runner passes its message on."""
+    old, new, _, theirs = BAD_DESCRIPTIONS[problem]
+    bad = broken(ssp_path, tmp_path, old, new)
+    with pytest.raises(sspmod.SspError, match=theirs):
+        libcosim_runner.load_execution(bad, STEP)
+
+
+def test_missing_fmu_is_refused_clearly(ssp_path, tmp_path):
+    bad = sspmod.rewrite_ssp(ssp_path, tmp_path / "nofmu.ssp", drop=("resources/CartPoleController.fmu",))
+    message = r"component 'controller': its FMU resources/CartPoleController\.fmu is missing from the SSP"
+    with pytest.raises(sspmod.SspError, match=message):
+        cosim.run_fmpy(bad, 1.0, STEP)
+    with pytest.raises(sspmod.SspError, match=r"CartPoleController\.fmu.*No such file"):
+        libcosim_runner.load_execution(bad, STEP)
+
+
+def test_build_ssp_without_fmus_names_them(tmp_path):
+    with pytest.raises(sspmod.SspError, match=r"CartPole\.fmu.*not found"):
+        sspmod.build_ssp(tmp_path)
+
+
+def test_build_ssp_is_reproducible(ssp_path, tmp_path):
+    import shutil
+    import zipfile
+    for name in ("CartPole.fmu", "CartPoleController.fmu"):
+        shutil.copy(ROOT / "dist" / name, tmp_path / name)
+    first = sspmod.build_ssp(tmp_path).read_bytes()
+    again = sspmod.build_ssp(tmp_path)
+    assert again == tmp_path / "CartPoleLoop.ssp" and again.read_bytes() == first
+    with zipfile.ZipFile(again) as z:
+        assert sorted(z.namelist()) == ["SystemStructure.ssd", "resources/CartPole.fmu",
+                                        "resources/CartPoleController.fmu"]
+        assert z.read("resources/CartPole.fmu") == (tmp_path / "CartPole.fmu").read_bytes()
+        assert z.read("SystemStructure.ssd") == sspmod.SSD_SOURCE.read_bytes()
+
+
+def test_ssp_describes_the_loop(ssp_path):
+    d = sspmod.load_ssp(ssp_path)
+    try:
+        assert d.component_with_model("CartPole").name == "plant"
+        assert d.component_with_model("CartPoleController").name == "controller"
+        assert sorted(map(str, d.connections)) == sorted(
+            [f"plant.{n} -> controller.{n}" for n in STATE] + ["controller.tau1 -> plant.tau1",
+                                                                "controller.tau2 -> plant.tau2"])
+        plant, controller = d.components["plant"], d.components["controller"]
+        assert plant.start_values["q2"] == math.pi and plant.start_values["qd2"] == 0.0
+        for name in ("m1", "m2", "l", "g", "fp", "fa"):   # defaults, the same on both sides
+            assert plant.start_values[name] == controller.start_values[name] == float(plant.variables[name].start)
+        assert controller.start_values["u_max"] == 20.0
+        assert d.step_size == STEP and d.stop_time == 10.0
+    finally:
+        d.close()
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("plant.nope", 1.0, r"'plant\.nope': CartPole\.fmu has no variable named 'nope'"),
+    ("robot.q2", 1.0, r"'robot\.q2': no component named 'robot'"),
+    ("plant.E", 1.0, r"plant\.E \(causality output, initial calculated\) cannot be given a start value"),
+    ("plant.q2", "abc", r"'abc' is not a valid Real value"),
+])
+def test_bad_start_values_are_refused_clearly(master, ssp_path, name, value, message):
+    with pytest.raises(sspmod.SspError, match=message):
+        master.run(1.0, STEP, {name: value})
+    with pytest.raises(sspmod.SspError, match=message):
+        libcosim_runner.run_libcosim(ssp_path, 1.0, STEP, {name: value})
+
+
+# ---- command lines ----------------------------------------------------------------------------
+
+def test_cosim_command_line(ssp_path, tmp_path):
+    out = tmp_path / "loop.csv"
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
+                           "--stop-time", "5", "--step", "0.01", "--start", "plant.q2=3.0",
+                           "--start", "plant.qd2=0.5", "--out", str(out)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "FMPy master (gauss-seidel): caught upright at t =" in done.stdout
+    header, *rows = out.read_text().splitlines()
+    columns = header.split(",")
+    assert columns[:3] == ["time", "plant.q1", "plant.q2"] and "controller.mode" in columns
+    assert len(rows) == 501
+    first = dict(zip(columns, rows[0].split(",")))
+    assert float(first["plant.q2"]) == 3.0 and float(first["plant.qd2"]) == 0.5
+
+    bad = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
+                          "--start", "plant.q9=1"], capture_output=True, text=True)
+    assert bad.returncode == 1 and "has no variable named 'q9'" in bad.stderr
+
+
+def test_swingup_command_writes_plot_and_animation(tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "swingup.py"), "--stop-time", "5",
+                           "--out", str(tmp_path)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    caught = re.search(r"caught upright at t = ([0-9.]+) s", done.stdout)
+    assert caught and float(caught.group(1)) == pytest.approx(3.72, abs=0.05)
+    from PIL import Image
+    assert Image.open(tmp_path / "swingup.png").size[0] > 500
+    gif = Image.open(tmp_path / "swingup.gif")
+    assert gif.n_frames == 101          # 20 fps over 5 s
+
+
+# ---- the controller FMU on its own --------------------------------------------------------------
+
+@pytest.mark.parametrize("name, value", [("q2", math.nan), ("qd1", math.inf), ("q1", -math.inf), ("qd2", math.nan)])
+def test_controller_refuses_non_finite_inputs(make_controller, cvr, name, value):
+    c = make_controller()
+    with pytest.raises(FMICallException) as refused:
+        c.fmu.setReal([cvr[name]], [value])
+    assert refused.value.status == 3          # fmi2Error
+    assert re.search(rf"\b{name} = {'nan' if math.isnan(value) else '-?inf'} refused", c.log.text()), c.log.text()
+    c.set_state([0.0, 0.1, 0.0, 0.0])         # the instance still answers afterwards
+    assert math.isfinite(c.tau1())
+
+
+@pytest.mark.parametrize("name, value, shown", [
+    ("u_max", 0.0, "u_max = 0"),
+    ("u_max", -5.0, "u_max = -5"),
+    ("R_tau1", 0.0, "R_tau1 = 0"),
+    ("m1", math.nan, "m1 = nan"),
+    ("theta_release", 0.2, "theta_release = 0.2"),   # below theta_catch = 0.3
+])
+def test_controller_refuses_bad_parameters(make_controller, name, value, shown):
+    c = make_controller({name: value}, initialize=False)
+    c.fmu.setupExperiment(startTime=0.0)
+    c.fmu.enterInitializationMode()
+    with pytest.raises(FMICallException) as refused:
+        c.fmu.exitInitializationMode()
+    assert refused.value.function == "fmi2ExitInitializationMode" and refused.value.status == 3
+    assert shown in c.log.text(), c.log.text()
+
+
+def linearization(m1, m2, l, g, fp, fa):
+    """A, B of the cart-pole about upright rest, derived from SPEC.md:
+    M(q) qdd + C(q, qd) + f(qd) = tau, tau = (tau1, 0). At q2 = 0, qd = 0:
+    M0 = [[m1+m2, m2 l], [m2 l, m2 l^2]]; C linearizes to (0, -m2 g l q2) (the qd2^2
+    term is second order); f = (fp qd1, fa qd2); so qdd = M0^-1 ((tau1, 0) - f + (0, m2 g l q2))."""
+    M0 = np.array([[m1 + m2, m2 * l], [m2 * l, m2 * l * l]])
+    Mi = np.linalg.inv(M0)
+    stiffness = np.array([[0.0, 0.0], [0.0, m2 * g * l]])       # d(-C)/dq
+    damping = -np.diag([fp, fa])                                 # d(-f)/dqd
+    A = np.zeros((4, 4))
+    A[0:2, 2:4] = np.eye(2)
+    A[2:4, 0:2] = Mi @ stiffness
+    A[2:4, 2:4] = Mi @ damping
+    B = np.zeros((4, 1))
+    B[2:4, 0] = Mi[:, 0]
+    return A, B
+
+
+def forward_dynamics(x, tau1, m1, m2, l, g, fp, fa):
+    """The nonlinear model of SPEC.md, closed form."""
+    q2, qd1, qd2 = x[1], x[2], x[3]
+    M = np.array([[m1 + m2, m2 * l * math.cos(q2)], [m2 * l * math.cos(q2), m2 * l * l]])
+    C = np.array([-m2 * l * math.sin(q2) * qd2 ** 2, -m2 * g * l * math.sin(q2)])
+    f = np.array([fp * qd1, fa * qd2])
+    qdd = np.linalg.solve(M, np.array([tau1, 0.0]) - f - C)
+    return np.array([qd1, qd2, qdd[0], qdd[1]])
+
+
+def lqr_gain(A, B, Q, R):
+    P = scipy.linalg.solve_continuous_are(A, B, Q, np.array([[R]]))
+    return (B.T @ P / R).ravel()
+
+
+def lqr_parameter_sets():
+    rng = np.random.default_rng(7)
+    sets = [dict(m1=1.0, m2=0.5, l=0.5, g=9.81, fp=0.1, fa=0.01)]
+    for k in range(6):
+        p = dict(m1=rng.uniform(0.2, 3), m2=rng.uniform(0.1, 1), l=rng.uniform(0.3, 1), g=rng.uniform(3, 15),
+                 fp=rng.uniform(0, 0.3), fa=rng.uniform(0, 0.03))
+        if k >= 3:   # other weights too
+            p.update(Q_q1=rng.uniform(0.1, 20), Q_q2=rng.uniform(0.1, 50), Q_qd1=rng.uniform(0, 5),
+                     Q_qd2=rng.uniform(0, 5), R_tau1=rng.uniform(0.01, 2))
+        sets.append(p)
+    return sets
+
+
+@pytest.mark.parametrize("params", lqr_parameter_sets(), ids=lambda p: "m1=%.3g,m2=%.3g,l=%.3g" % (
+    p["m1"], p["m2"], p["l"]))
+def test_controller_lqr_gain_matches_scipy(make_controller, params):
+    physical = {k: params[k] for k in ("m1", "m2", "l", "g", "fp", "fa")}
+    A, B = linearization(**physical)
+    # the derivation, checked against the nonlinear model by central differences
+    eps = 1e-6
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = eps
+        column = (forward_dynamics(e, 0.0, **physical) - forward_dynamics(-e, 0.0, **physical)) / (2 * eps)
+        assert np.allclose(A[:, j], column, rtol=1e-6, atol=1e-8)
+    column = (forward_dynamics(np.zeros(4), eps, **physical) - forward_dynamics(np.zeros(4), -eps, **physical)) / (2 * eps)
+    assert np.allclose(B[:, 0], column, rtol=1e-6, atol=1e-8)
+
+    Q = np.diag([params.get("Q_q1", 1.0), params.get("Q_q2", 10.0), params.get("Q_qd1", 1.0),
+                 params.get("Q_qd2", 1.0)])
+    R = params.get("R_tau1", 0.1)
+    expected = lqr_gain(A, B, Q, R)
+    c = make_controller(params)
+    K = c.gains()
+    assert np.allclose(K, expected, rtol=1e-8, atol=0), f"FMU K = {K}, scipy K = {expected}"
+    assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
+    # and balance uses it: tau1 = -K x near upright
+    c.commit([0.0, 0.0, 0.0, 0.0])
+    x = np.array([0.01, -0.02, 0.03, 0.05])
+    mode, tau1, _ = c.outputs(x)
+    assert mode == 1 and tau1 == pytest.approx(-K @ x, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("u_max", [20.0, 3.0])
+def test_controller_force_within_u_max_for_random_inputs(make_controller, u_max):
+    """Random states, ordinary ones and huge ones (up to 1e150, where no intermediate
+    product of the control law overflows), in both modes."""
+    c = make_controller({"u_max": u_max})
+    rng = np.random.default_rng(3)
+    hit, modes = 0.0, set()
+    for i in range(3000):
+        x = 10.0 ** rng.uniform(-3, 150, 4) * rng.choice([-1.0, 1.0], 4)
+        x[rng.random(4) < 0.3] = 0.0
+        if i % 3 == 0:
+            x = rng.normal(0, [1, 3, 2, 5])   # ordinary states as well
+        if i % 10 == 0:
+            x[1] = rng.normal(0, 0.1)         # near upright: balance
+        c.set_state(x)
+        tau1 = c.tau1()
+        assert math.isfinite(tau1) and abs(tau1) <= u_max, f"x = {x}: tau1 = {tau1}"
+        hit = max(hit, abs(tau1))
+        modes.add(c.mode())
+        if i % 5 == 0:
+            c.step()
+    assert hit == u_max        # the limit is reached, so it is really the limit that holds
+    assert modes == {0, 1}
+
+
+OVERFLOW_REASON = ("controller: for finite inputs whose intermediate products overflow, the FMU refuses with "
+                   "fmi2Error from fmi2GetReal ('the control law is not finite for ...') and enters the error "
+                   "state, instead of a force within +-u_max: K x = inf - inf in balance when q1 = 1.8e308, "
+                   "qd1 = -1.8e308; the energy 0.5 m2 l^2 qd2^2 overflows for |qd2| > ~1e154 (then even the "
+                   "balance force, which is finite, is refused because energy_error is inf)")
+
+
+# regression (OVERFLOW_REASON, fixed: the controller saturates its measured inputs at 1e6)
+@pytest.mark.parametrize("x", [(1.7976931348623157e308, 0.0, -1.7976931348623157e308, 0.0),
+                               (0.0, 0.1, 0.0, 1e200), (0.0, 3.0, 0.0, 1e160)],
+                         ids=["balance-inf-minus-inf", "balance-energy-overflow", "swing-up-energy-overflow"])
+def test_controller_force_within_u_max_at_overflowing_inputs(make_controller, x):
+    c = make_controller()
+    c.set_state(x)
+    tau1 = c.tau1()
+    assert math.isfinite(tau1) and abs(tau1) <= U_MAX, f"x = {x}: tau1 = {tau1}"
+
+
+SWING, BALANCE = [0.0, math.pi, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]
+
+
+def test_mode_hysteresis(make_controller):
+    c = make_controller()   # theta_catch = 0.3, theta_release = 0.8
+    c.commit(SWING)
+    assert c.mode() == 0
+    assert c.outputs([0.0, 0.31, 0.0, 0.0])[0] == 0        # just outside catch: still swing-up
+    assert c.outputs([0.0, 0.5, 0.0, 0.0])[0] == 0         # between catch and release: stays
+    assert c.outputs([0.0, -0.29, 0.0, 0.0])[0] == 1       # just inside catch: balance
+    c.commit([0.0, 0.29, 0.0, 0.0])
+    assert c.outputs([0.0, 0.5, 0.0, 0.0])[0] == 1         # between: stays balance
+    assert c.outputs([0.0, 0.79, 0.0, 0.0])[0] == 1
+    c.commit([0.0, -0.79, 0.0, 0.0])
+    assert c.mode() == 1
+    assert c.outputs([0.0, 0.81, 0.0, 0.0])[0] == 0        # beyond release: swing-up again
+    assert c.outputs([0.0, -0.81, 0.0, 0.0])[0] == 0
+    c.commit([0.0, 0.81, 0.0, 0.0])
+    assert c.outputs([0.0, 0.5, 0.0, 0.0])[0] == 0         # and stays there in between
+
+
+def test_mode_is_committed_only_by_a_step(make_controller):
+    c = make_controller()
+    c.commit(SWING)
+    assert c.outputs([0.0, 0.1, 0.0, 0.0])[0] == 1          # would catch ...
+    assert c.outputs([0.0, 0.5, 0.0, 0.0])[0] == 0          # ... but without a step nothing was committed
+
+
+@pytest.mark.parametrize("committed", ["swing-up", "balance"])
+@pytest.mark.parametrize("angle", [-0.1, 0.1, -2.0, 2.5, 0.29, -0.29])
+def test_wrap_at_both_signs(make_controller, committed, angle):
+    """q2 and q2 +- 2 pi (and +- 4 pi) are the same pendulum position."""
+    answers = []
+    for turns in (0, 1, -1, 2, -2):
+        c = make_controller()
+        c.commit(SWING if committed == "swing-up" else BALANCE)
+        answers.append(c.outputs([0.1, angle + 2 * math.pi * turns, -0.2, 0.7]))
+    mode0, tau0, energy0 = answers[0]
+    for mode, tau, energy in answers[1:]:
+        assert mode == mode0
+        assert tau == pytest.approx(tau0, abs=1e-9)
+        assert energy == pytest.approx(energy0, abs=1e-12)
+    if abs(angle) < 0.3:
+        assert mode0 == 1
+
+
+def test_wrap_2pi_minus_small_is_minus_small(make_controller):
+    c = make_controller()
+    c.commit(BALANCE)
+    near = c.outputs([0.0, 2 * math.pi - 0.1, 0.0, 0.0])
+    direct = c.outputs([0.0, -0.1, 0.0, 0.0])
+    K = c.gains()
+    assert near[0] == direct[0] == 1
+    assert near[1] == pytest.approx(direct[1], abs=1e-9)
+    assert direct[1] == pytest.approx(-K[1] * -0.1, rel=1e-12)    # tau1 = -K_q2 wrap(q2)
