@@ -88,7 +88,7 @@
     </ScalarVariable>
     <!-- index 9 -->
     <ScalarVariable name="a_swing" valueReference="8" causality="parameter" variability="fixed" description="Largest pivot acceleration the energy pump asks for">
-      <Real unit="m/s2" start="5.0"/>
+      <Real unit="m/s2" start="6.0"/>
     </ScalarVariable>
     <!-- index 10 -->
     <ScalarVariable name="k_cart" valueReference="9" causality="parameter" variability="fixed" description="Cart position spring during swing-up (keeps the cart on the track)">
