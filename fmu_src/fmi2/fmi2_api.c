@@ -293,8 +293,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
 /* May variable v be written in the instance's current state? (FMI 2.0, 3.2.3 / 4.2.4) */
 static bool settable(const FmuInstance *inst, const FmuVariable *v) {
     const bool input = v->causality == FMU_INPUT;
-    const bool has_start = v->initial == FMU_EXACT || v->initial == FMU_APPROX || input ||
-                           (v->causality == FMU_PARAMETER && v->initial == FMU_INITIAL_NONE);
+    const bool has_start = v->initial == FMU_EXACT || v->initial == FMU_APPROX || input;
     if (v->variability == FMU_CONSTANT) return false;
     switch (inst->state) {
     case FMU_INSTANTIATED:
