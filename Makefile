@@ -1,5 +1,5 @@
 # Convenience targets; the scripts do the work (and install what is missing).
-.PHONY: run test build clean
+.PHONY: run test build bench clean
 
 run:
 	bash scripts/run.sh
@@ -10,6 +10,11 @@ test:
 build:
 	bash scripts/setup.sh
 	.venv/bin/python build.py
+
+# measurements, not tests: tools/bench.py (valgrind for instruction counts, dask for the sweep)
+bench:
+	bash scripts/setup.sh
+	.venv/bin/python build.py bench
 
 clean:
 	rm -rf build dist out

@@ -3,12 +3,19 @@
 
     python build.py            build dist/CartPole.fmu (and the test library)
     python build.py --clean    remove build/ and dist/ first
+    python build.py bench      benchmarks (tools/bench.py; --json, --update-readme)
+    python build.py --platform win64   also the Windows binaries (mingw-w64; tools/portability.py)
 
 Each model is compiled from the source files its modelDescription.xml lists
 (<SourceFiles>), against C tables that tools/codegen.py generates from the same
 XML, with the FMI 2.0 headers shipped by fmpy. CVODE is linked statically from
 the system's SUNDIALS (Debian: libsundials-dev), so the FMU needs only libc and
 libm at run time. Running it twice gives the same FMU, byte for byte.
+
+tools/portability.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64 binaries
+(cross-compiled when x86_64-w64-mingw32-gcc is installed, or required by --platform win64).
+The XML lists the portable integrator ode_portable.c for source builds; the binaries are
+compiled with ode_cvode.c in its place (portability.binary_sources).
 """
 
 from __future__ import annotations
@@ -26,6 +33,11 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / "tools"))
 import codegen  # noqa: E402
 import docgen  # noqa: E402
+import hardening  # noqa: E402
+import portability  # noqa: E402  (FMI 3.0 FMUs, win64 binaries: tools/portability.py)
+
+sys.path.insert(0, str(ROOT / "examples" / "cosim"))
+import ssp as loop_ssp  # noqa: E402  (the closed-loop SSP, examples/cosim/ssp.py)
 
 BUILD = ROOT / "build"
 DIST = ROOT / "dist"
@@ -128,23 +140,25 @@ def model_sources(model: ModelBuild, parsed: codegen.Model, gen_dir: Path) -> li
     return paths
 
 
-def check_binary(binary: Path) -> None:
-    """Only fmi2 functions exported, nothing but libc and libm needed."""
+def check_binary(binary: Path, allowed_libs: set[str] = ALLOWED_RUNTIME_LIBS, api: str = "fmi2") -> None:
+    """Only `api` (fmi2, fmi3) functions exported, nothing but libc and libm (or allowed_libs) needed."""
     symbols = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True,
                              check=True).stdout.split()
     exported = {s for s in symbols[2::3]}
-    foreign = sorted(s for s in exported if not s.startswith("fmi2"))
+    foreign = sorted(s for s in exported if not s.startswith(api))
     if foreign:
         raise BuildError(f"{binary.name} exports symbols other than the FMI API: {foreign[:10]}")
     needed = subprocess.run(["readelf", "-d", str(binary)], capture_output=True, text=True, check=True).stdout
     libs = {line.split("[")[1].split("]")[0] for line in needed.splitlines() if "(NEEDED)" in line}
-    if not libs <= ALLOWED_RUNTIME_LIBS:
-        raise BuildError(f"{binary.name} needs {sorted(libs - ALLOWED_RUNTIME_LIBS)} at run time")
-    say(f"  {binary.name}: exports {len(exported)} fmi2 functions, needs {', '.join(sorted(libs))}")
+    if not libs <= allowed_libs:
+        raise BuildError(f"{binary.name} needs {sorted(libs - allowed_libs)} at run time")
+    say(f"  {binary.name}: exports {len(exported)} {api} functions, needs {', '.join(sorted(libs))}")
 
 
-def compile_model(model: ModelBuild, cc: str, fmi_include: Path) -> tuple[codegen.Model, Path, list[Path], Path]:
-    work = BUILD / model.identifier
+def compile_model(model: ModelBuild, cc: str, fmi_include: Path, build_root: Path = BUILD,
+                  cflags: list[str] = CFLAGS, allowed_libs: set[str] = ALLOWED_RUNTIME_LIBS,
+                  ) -> tuple[codegen.Model, Path, list[Path], Path]:
+    work = build_root / model.identifier
     gen_dir = work / "gen"
     parsed = codegen.generate(model.xml, gen_dir)
     say(f"{model.identifier}: generated {gen_dir.relative_to(ROOT)}/model_variables.[ch] from {model.xml.name}")
@@ -159,9 +173,11 @@ def compile_model(model: ModelBuild, cc: str, fmi_include: Path) -> tuple[codege
             includes.append(f"-I{sundials_include}")
         # static CVODE, its symbols kept private so an importer's own SUNDIALS cannot clash
         link = ["-Wl,--exclude-libs,ALL", *map(str, archives), "-lm"]
-    run([cc, *CFLAGS, "-shared", "-Wl,--no-undefined", *includes, *map(str, sources), "-o", str(binary), *link])
+    # the XML lists the portable integrator; the binary links CVODE instead (tools/portability.py)
+    compiled = portability.binary_sources(sources, model.needs_cvode)
+    run([cc, *cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o", str(binary), *link])
     say(f"{model.identifier}: compiled {len(sources)} sources into {binary.relative_to(ROOT)}")
-    check_binary(binary)
+    check_binary(binary, allowed_libs)
     return parsed, binary, sources, gen_dir
 
 
@@ -169,12 +185,14 @@ def headers_of(model: ModelBuild, gen_dir: Path) -> list[Path]:
     return sorted(p for d in [gen_dir, *model.source_dirs] for p in d.glob("*.h"))
 
 
-def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: list[Path], gen_dir: Path) -> Path:
-    DIST.mkdir(exist_ok=True)
-    fmu = DIST / f"{model.identifier}.fmu"
+def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: list[Path], gen_dir: Path,
+              dist: Path = DIST, extra: list[tuple[str, bytes]] = ()) -> Path:
+    dist.mkdir(parents=True, exist_ok=True)
+    fmu = dist / f"{model.identifier}.fmu"
     entries: list[tuple[str, bytes]] = [
         ("modelDescription.xml", model.xml.read_bytes()),
         (f"binaries/linux64/{model.identifier}.so", binary.read_bytes()),
+        *extra,  # binaries of other platforms
     ]
     entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *headers_of(model, gen_dir)]]
     entries.append(("documentation/index.html", docgen.render(model.doc_template, parsed, model.xml).encode()))
@@ -192,21 +210,27 @@ def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: l
     return fmu
 
 
-def build_test_library(cc: str) -> Path:
+def build_test_library(cc: str, out_dir: Path = BUILD / "test", cflags: list[str] = CFLAGS) -> Path:
     """The Newton-Euler unit and the cart-pole chain as a plain shared library, for ctypes tests."""
-    out = BUILD / "test" / "libmechanics.so"
+    out = out_dir / "libmechanics.so"
     out.parent.mkdir(parents=True, exist_ok=True)
     sources = [SRC / "mechanics" / "serial_chain.c", SRC / "mechanics" / "spd_solve.c",
                SRC / "cartpole" / "cartpole_chain.c", ROOT / "tests" / "c" / "mechanics_shim.c"]
-    run([cc, *CFLAGS, "-shared", "-Wl,--no-undefined", f"-I{SRC / 'mechanics'}", f"-I{SRC / 'cartpole'}",
+    run([cc, *cflags, "-shared", "-Wl,--no-undefined", f"-I{SRC / 'mechanics'}", f"-I{SRC / 'cartpole'}",
          *map(str, sources), "-o", str(out), "-lm"])
     say(f"test library: {out.relative_to(ROOT)}")
     return out
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["bench"]:  # benchmarks: see tools/bench.py
+        import bench
+        return bench.main(argv[1:], sys.modules[__name__])
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--clean", action="store_true", help="remove build/ and dist/ first")
+    hardening.add_arguments(parser)
+    portability.add_arguments(parser)
     args = parser.parse_args(argv)
     try:
         if args.clean:
@@ -215,11 +239,19 @@ def main(argv: list[str] | None = None) -> int:
             say("removed build/ and dist/")
         cc = compiler()
         fmi_include = fmi_headers()
+        if hardening.requested(args):  # --sanitize, fuzz: see tools/hardening.py
+            return hardening.main(args, sys.modules[__name__], cc, fmi_include)
         for model in MODELS:
             parsed, binary, sources, gen_dir = compile_model(model, cc, fmi_include)
-            write_fmu(model, parsed, binary, sources, gen_dir)
+            # win64 binaries, and the FMI 3.0 FMU in dist/fmi3/ (tools/portability.py)
+            extra = portability.build_model(sys.modules[__name__], model, parsed, sources, gen_dir, cc, fmi_include,
+                                            args)
+            write_fmu(model, parsed, binary, sources, gen_dir, extra=extra)
+        say(f"closed loop: packaged {loop_ssp.build_ssp(DIST).relative_to(ROOT)}")
         build_test_library(cc)
-    except (BuildError, codegen.ModelDescriptionError) as e:
+        hardening.build_driver(sys.modules[__name__], cc, fmi_include)
+    except (BuildError, codegen.ModelDescriptionError, loop_ssp.SspError, portability.PortabilityError,
+            portability.cross.CrossError) as e:
         print(f"[build] error: {e}", file=sys.stderr)
         return 1
     return 0

@@ -14,7 +14,7 @@
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
       <File name="fmu_state.c"/>
-      <File name="ode_cvode.c"/>
+      <File name="ode_portable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
       <File name="spd_solve.c"/>
@@ -31,7 +31,7 @@
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
       <File name="fmu_state.c"/>
-      <File name="ode_cvode.c"/>
+      <File name="ode_portable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
       <File name="spd_solve.c"/>
@@ -92,7 +92,7 @@
       <Real unit="N.m.s/rad" start="0.01"/>
     </ScalarVariable>
     <!-- index 7 -->
-    <ScalarVariable name="rtol" valueReference="6" causality="parameter" variability="fixed" description="Relative tolerance of CVODE in Co-Simulation (a tolerance passed to fmi2SetupExperiment takes precedence)">
+    <ScalarVariable name="rtol" valueReference="6" causality="parameter" variability="fixed" description="Relative tolerance of the Co-Simulation integrator (a tolerance the importer passes, fmi2SetupExperiment or fmi3EnterInitializationMode, takes precedence)">
       <Real unit="1" start="1e-12"/>
     </ScalarVariable>
     <!-- index 8 -->

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Install what the project needs on a Debian/Ubuntu machine, and nothing twice:
 #   - system packages, with apt-get, only when missing: a C compiler, SUNDIALS
-#     (static CVODE archives and headers), python3-venv;
+#     (static CVODE archives and headers), python3-venv, valgrind;
 #   - a virtual environment .venv with the pinned packages of requirements.txt,
 #     reinstalled only when requirements.txt changes.
 set -euo pipefail
@@ -14,6 +14,8 @@ if [ ! -f /usr/include/cvode/cvode.h ] || ! ls /usr/lib/*/libsundials_cvode.a >/
     missing+=(libsundials-dev)
 fi
 python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || missing+=(python3-venv)
+# memory checks of the C driver and instruction counts of the benchmark
+command -v valgrind >/dev/null 2>&1 || missing+=(valgrind)
 
 if [ ${#missing[@]} -gt 0 ]; then
     sudo=""

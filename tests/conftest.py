@@ -3,6 +3,7 @@ FMPy instances whose log messages are captured for assertions."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from ctypes import byref
@@ -13,15 +14,20 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 
 ROOT = Path(__file__).resolve().parents[1]
-FMU = ROOT / "dist" / "CartPole.fmu"
-TEST_LIBRARY = ROOT / "build" / "test" / "libmechanics.so"
+# CARTPOLE_DIST=dist/sanitize (or dist/tsan): the suite runs against that sanitized build,
+# whose test library lives in build/sanitize/test (scripts/test-sanitize.sh, tools/hardening.py)
+DIST = (ROOT / os.environ.get("CARTPOLE_DIST", "dist")).resolve()
+SANITIZED = DIST != ROOT / "dist"
+FMU = DIST / "CartPole.fmu"
+TEST_LIBRARY = ROOT / "build" / (DIST.name if SANITIZED else "") / "test" / "libmechanics.so"
 
 sys.path.insert(0, str(Path(__file__).parent))
 
 
 def _ensure_built() -> None:
     if not FMU.exists() or not TEST_LIBRARY.exists():
-        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
+        variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
+        subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
 
 
 @pytest.fixture(scope="session")

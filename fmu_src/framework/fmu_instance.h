@@ -39,6 +39,7 @@ struct FmuInstance {
     const FmuModelInfo *info;
     char *name;
     bool co_simulation;
+    bool co_simulation_event_mode; /* FMI 3.0 Co-Simulation with eventModeUsed: event mode is one of its states */
     FmuState state;
     FmuValues values;
     void *workspace;
@@ -74,11 +75,7 @@ void fmu_instance_reset(FmuInstance *instance);
 
 /* Log through the sink, prefixed with instance->call. Errors and warnings are always
  * delivered; events and calls only when logging is on and their category enabled. */
-void fmu_log(FmuInstance *instance, FmuLogLevel level, const char *format, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
+void fmu_log(FmuInstance *instance, FmuLogLevel level, const char *format, ...) FMU_PRINTF_FORMAT(3, 4);
 
 /* Enable a category by name; false when the model does not declare it. */
 bool fmu_enable_log_category(FmuInstance *instance, const char *category, bool on);

@@ -98,11 +98,17 @@ bool model_set_state(void *workspace, const double *state, FmuInstance *log);
 
 /* ---- services of the framework to models ---- */
 
-/* Log an error through the importer's logger, prefixed with the current API call. */
-void fmu_log_error(FmuInstance *instance, const char *format, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
+/* printf-style checking of the log formats. mingw-w64 builds use its C99 stdio
+ * (__USE_MINGW_ANSI_STDIO, so %zu works with msvcrt), whose formats are GNU's. */
+#if defined(__GNUC__) && defined(__MINGW32__)
+#define FMU_PRINTF_FORMAT(f, a) __attribute__((format(gnu_printf, f, a)))
+#elif defined(__GNUC__)
+#define FMU_PRINTF_FORMAT(f, a) __attribute__((format(printf, f, a)))
+#else
+#define FMU_PRINTF_FORMAT(f, a)
 #endif
-    ;
+
+/* Log an error through the importer's logger, prefixed with the current API call. */
+void fmu_log_error(FmuInstance *instance, const char *format, ...) FMU_PRINTF_FORMAT(2, 3);
 
 #endif

@@ -1,5 +1,6 @@
 #include "fmu_state.h"
 
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -131,11 +132,12 @@ void fmu_state_write(const FmuInstance *inst, unsigned char *out) {
     put_u32(&w, crc32(out, size - 4));
 }
 
-/* a life-cycle state of this interface's state machine */
-static bool known_state(uint32_t s, bool co_simulation) {
+/* a life-cycle state of this instance's state machine */
+static bool known_state(uint32_t s, const FmuInstance *inst) {
     const uint32_t common = FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_TERMINATED | FMU_ERROR;
-    const uint32_t own = co_simulation ? (FMU_STEP_COMPLETE | FMU_STEP_FAILED | FMU_STEP_CANCELED)
-                                       : (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE);
+    const uint32_t own = !inst->co_simulation ? (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE)
+                         : (FMU_STEP_COMPLETE | FMU_STEP_FAILED | FMU_STEP_CANCELED |
+                            (inst->co_simulation_event_mode ? FMU_EVENT_MODE : 0u));
     /* exactly one bit, and one of ours */
     return s != 0 && (s & (s - 1)) == 0 && (s & (common | own)) != 0;
 }
@@ -166,12 +168,24 @@ bool fmu_state_check(const FmuInstance *inst, const unsigned char *bytes, size_t
                                                    info->model_identifier);
     if (get_u32(&r) != (inst->co_simulation ? 1u : 0u))
         REFUSE("the state was saved by a %s instance", inst->co_simulation ? "Model Exchange" : "Co-Simulation");
-    if (!known_state(get_u32(&r), inst->co_simulation))
+    if (!known_state(get_u32(&r), inst))
         REFUSE("the life-cycle state is not one of %s", inst->co_simulation ? "Co-Simulation" : "Model Exchange");
-    get_u32(&r);
-    for (int k = 0; k < 5; k++) get_f64(&r);
+    const uint32_t flags = get_u32(&r);
+    double times[5];  /* time, startTime, stopTime, tolerance, last successful time */
+    for (int k = 0; k < 5; k++) times[k] = get_f64(&r);
     if (get_u32(&r) != info->n_real || !take(&r, 8 * info->n_real)) REFUSE("wrong number of Real values");
-    r.p += 8 * info->n_real;
+    /* values no instance can hold, because the API refuses them, are refused here too
+     * (a checksum proves integrity, not that the bytes came from this FMU) */
+    if (!isfinite(times[0]) || !isfinite(times[1]) || !isfinite(times[4]) ||
+        ((flags & 1u) && !(isfinite(times[2]) && times[2] >= times[1])) ||
+        ((flags & 2u) && !(times[3] > 0.0 && times[3] < 1.0)))
+        REFUSE("invalid times or tolerance (time %g, start %g, stop %g, tolerance %g, last successful %g)",
+               times[0], times[1], times[2], times[3], times[4]);
+    for (size_t k = 0; k < info->n_real; k++) {
+        const double x = get_f64(&r);
+        if (!isfinite(x) && info->variables[k].causality != FMU_PARAMETER)
+            REFUSE("%s = %g is not finite: only a parameter may be", info->variables[k].name, x);
+    }
     if (get_u32(&r) != info->n_integer || !take(&r, 4 * info->n_integer)) REFUSE("wrong number of Integer values");
     r.p += 4 * info->n_integer;
     if (get_u32(&r) != info->n_boolean || !take(&r, info->n_boolean)) REFUSE("wrong number of Boolean values");

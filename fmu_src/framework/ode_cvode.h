@@ -3,7 +3,12 @@
  * with Newton iteration on a dense linear system).
  *
  * Each call starts CVODE afresh at t0, so a step's result depends only on
- * (t0, x, t1, tolerances) and on the right-hand side: no hidden history. */
+ * (t0, x, t1, tolerances) and on the right-hand side: no hidden history.
+ *
+ * Three implementations: ode_cvode.c (the shipped binaries), ode_portable.c
+ * (Dormand-Prince 5(4), no dependency: what the model descriptions list, so that
+ * source builds need no SUNDIALS; tools/portability.py) and ode_none.c (models
+ * without continuous states). */
 #ifndef ODE_CVODE_H
 #define ODE_CVODE_H
 

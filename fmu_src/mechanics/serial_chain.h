@@ -29,14 +29,23 @@ typedef struct {
     double mass[SC_MAX_JOINTS];
     double com[SC_MAX_JOINTS][3];            /* centre of mass, in the link frame */
     double inertia[SC_MAX_JOINTS][3][3];     /* rotational inertia about the com, link frame */
-    bool point_mass[SC_MAX_JOINTS];          /* inertia is zero: skip the rotational terms */
     double damping[SC_MAX_JOINTS];           /* viscous friction coefficient of each joint */
     double gravity[3];                       /* gravitational acceleration, base frame */
+    /* structure, derived by sc_add_joint so that the algorithms skip what is zero */
+    int ortho[SC_MAX_JOINTS][2];             /* the other two axes, (axis + 1) % 3 and (axis + 2) % 3 */
+    bool point_mass[SC_MAX_JOINTS];          /* inertia is zero: skip the rotational terms */
+    bool com_at_origin[SC_MAX_JOINTS];       /* com is zero: the link's force acts at its origin */
+    bool aligned[SC_MAX_JOINTS];             /* revolute with R0 = 1: R = Rot(axis, q) */
+    bool at_origin[SC_MAX_JOINTS];           /* revolute with p0 = 0: p = 0, the parent's origin */
+    bool still[SC_MAX_JOINTS];               /* joints 0 .. i-1 are prismatic: the parent does not turn */
+    double unit_f[SC_MAX_JOINTS][3];         /* force and moment on link i at rest for qdd_i = 1 */
+    double unit_nm[SC_MAX_JOINTS][3];        /* (no gravity): where column i of M starts */
 } SerialChain;
 
 typedef struct {
     /* kinematics at the current q, written by sc_kinematics */
     double R[SC_MAX_JOINTS][3][3];           /* parent frame <- link frame */
+    double cq[SC_MAX_JOINTS], sq[SC_MAX_JOINTS]; /* cos q, sin q of the revolute joints */
     double p[SC_MAX_JOINTS][3];              /* link origin in the parent frame */
     /* per-link quantities of the last Newton-Euler pass */
     double w[SC_MAX_JOINTS][3];              /* angular velocity */
@@ -44,6 +53,7 @@ typedef struct {
     double a[SC_MAX_JOINTS][3];              /* linear acceleration of the link origin */
     double f[SC_MAX_JOINTS][3];              /* force exerted on link i by its parent */
     double nm[SC_MAX_JOINTS][3];             /* moment exerted on link i by its parent, at its origin */
+                                             /* (link 0: its own share only; its joint needs no more) */
     /* results of sc_forward_dynamics */
     double M[SC_MAX_JOINTS][SC_MAX_JOINTS];  /* joint-space inertia matrix (lower triangle filled, mirrored) */
     double bias[SC_MAX_JOINTS];              /* C(q, qd) + damping*qd: ID with qdd = 0 */

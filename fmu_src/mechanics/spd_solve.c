@@ -1,13 +1,28 @@
 #include "spd_solve.h"
 
+#include <float.h>
 #include <math.h>
 
+/* a pivot must be positive and finite; `!(d > 0)` also rejects NaN */
+static bool pivot_ok(double d) { return d > 0.0 && d <= DBL_MAX; }
+
 bool spd_factor(int n, int stride, const double *A, double *L) {
+    if (n == 2) {
+        /* the two-joint chains of this project, spelled out: the loops cost more than the arithmetic */
+        const double d0 = A[0];
+        if (!pivot_ok(d0)) return false;
+        const double l00 = sqrt(d0), l10 = A[stride] / l00;
+        const double d1 = A[stride + 1] - l10 * l10;
+        if (!pivot_ok(d1)) return false;
+        L[0] = l00;
+        L[stride] = l10;
+        L[stride + 1] = sqrt(d1);
+        return true;
+    }
     for (int j = 0; j < n; j++) {
         double d = A[j * stride + j];
         for (int k = 0; k < j; k++) d -= L[j * stride + k] * L[j * stride + k];
-        /* `!(d > 0)` also rejects NaN */
-        if (!(d > 0.0) || !isfinite(d)) return false;
+        if (!pivot_ok(d)) return false;
         double ljj = sqrt(d);
         L[j * stride + j] = ljj;
         for (int i = j + 1; i < n; i++) {
@@ -20,6 +35,12 @@ bool spd_factor(int n, int stride, const double *A, double *L) {
 }
 
 void spd_solve(int n, int stride, const double *L, const double *b, double *x) {
+    if (n == 2) {
+        const double y0 = b[0] / L[0], y1 = (b[1] - L[stride] * y0) / L[stride + 1];
+        x[1] = y1 / L[stride + 1];
+        x[0] = (y0 - L[stride] * x[1]) / L[0];
+        return;
+    }
     /* forward substitution: L y = b */
     for (int i = 0; i < n; i++) {
         double s = b[i];

@@ -1,0 +1,390 @@
+/* Benchmark of the CartPole FMU, linked from the model's own sources (no .so, no FMPy):
+ *
+ *   derivatives   ns per call of the closed form of SPEC.md (closed_form.c), of the bare
+ *                 Newton-Euler forward dynamics (sc_forward_dynamics) and of the FMI path
+ *                 (fmi2SetContinuousStates of a fresh state, then fmi2GetDerivatives);
+ *                 each call's result feeds the next state (semi-implicit Euler, 1 ms), so
+ *                 the calls form one serial dependency chain, as in an ODE solver
+ *   co-simulation simulated seconds per wall-clock second of a 10 s swing from the default
+ *                 start (q2 = 0.1), with 1 ms and 10 ms communication steps, the integrator's
+ *                 counters per simulated second and its error against a tight reference
+ *   rk4           a fixed-step RK4 on the same FMI derivatives, at (about) the largest step
+ *                 10 s / n whose error is no larger than CVODE's, and its speed
+ *
+ *   bench [--json] [--repeats N]   everything, as a table or as JSON
+ *   bench --calls VARIANT N        only N chained calls of one variant (closed_form,
+ *                                  newton_euler, fmi2), for callgrind's --toggle-collect
+ *
+ * Every figure comes from the same run, and the variants of one measurement are
+ * interleaved repeat by repeat, so their ratios hold on a noisy machine. */
+#define _POSIX_C_SOURCE 199309L
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "cartpole_chain.h"
+#include "closed_form.h"
+#include "fmi2Functions.h"
+#include "fmu_instance.h"
+#include "model_variables.h"
+
+#define N_STATES 4
+#define CHAIN_STEP 1e-3          /* s: the semi-implicit Euler step of the dependency chain */
+#define CHAIN_CALLS 10000        /* calls per timed repeat: a 10 s swing */
+#define STOP_TIME 10.0
+#define REFERENCE_STEP 1e-5      /* s: RK4 step of the reference solution */
+#define MAX_REPEATS 101
+
+/* ---- FMI plumbing ---- */
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
+    (void)env;
+    if (status < fmi2Warning) return;
+    va_list args;
+    va_start(args, message);
+    fprintf(stderr, "[%s %s] ", name, category);
+    vfprintf(stderr, message, args);
+    fputc('\n', stderr);
+    va_end(args);
+}
+
+static const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+
+static void check(fmi2Status status, const char *what) {
+    if (status == fmi2OK) return;
+    fprintf(stderr, "bench: %s returned status %d\n", what, (int)status);
+    exit(2);
+}
+
+/* An instance at t = 0 with default parameters and start values, ready to evaluate
+ * (Model Exchange: continuous-time mode) or to step (Co-Simulation). */
+static fmi2Component new_instance(fmi2Type type) {
+    fmi2Component c = fmi2Instantiate("bench", type, fmu_model_info.guid, "", &callbacks, fmi2False, fmi2False);
+    if (!c) {
+        fprintf(stderr, "bench: fmi2Instantiate failed\n");
+        exit(2);
+    }
+    return c;
+}
+
+static void initialize(fmi2Component c, fmi2Type type) {
+    check(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, STOP_TIME), "fmi2SetupExperiment");
+    check(fmi2EnterInitializationMode(c), "fmi2EnterInitializationMode");
+    check(fmi2ExitInitializationMode(c), "fmi2ExitInitializationMode");
+    if (type == fmi2ModelExchange) {
+        fmi2EventInfo events;
+        check(fmi2NewDiscreteStates(c, &events), "fmi2NewDiscreteStates");
+        check(fmi2EnterContinuousTimeMode(c), "fmi2EnterContinuousTimeMode");
+    }
+}
+
+static void start_state(double x[N_STATES]) {
+    static const fmi2ValueReference vr[N_STATES] = {VR_q1, VR_q2, VR_qd1, VR_qd2};
+    fmi2Component c = new_instance(fmi2ModelExchange);
+    initialize(c, fmi2ModelExchange);
+    check(fmi2GetReal(c, vr, N_STATES, x), "fmi2GetReal");
+    fmi2FreeInstance(c);
+}
+
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+static int by_value(const void *a, const void *b) {
+    const double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static double median(double *v, int n) {
+    qsort(v, (size_t)n, sizeof *v, by_value);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* ---- the three derivative evaluations: qdd at state x = (q1, q2, qd1, qd2), tau = 0 ---- */
+
+typedef struct {
+    CfParameters parameters;
+    SerialChain chain;
+    SerialChainData data;
+    fmi2Component me;
+} Context;
+
+typedef void (*Derivative)(Context *ctx, const double x[N_STATES], double qdd[2]);
+
+static void eval_closed_form(Context *ctx, const double x[N_STATES], double qdd[2]) {
+    static const double tau[2] = {0.0, 0.0};
+    cf_forward_dynamics(&ctx->parameters, &x[0], &x[2], tau, qdd);
+}
+
+static void eval_newton_euler(Context *ctx, const double x[N_STATES], double qdd[2]) {
+    static const double tau[2] = {0.0, 0.0};
+    if (!sc_forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
+}
+
+static void eval_fmi2(Context *ctx, const double x[N_STATES], double qdd[2]) {
+    double dx[N_STATES];
+    check(fmi2SetContinuousStates(ctx->me, x, N_STATES), "fmi2SetContinuousStates");
+    check(fmi2GetDerivatives(ctx->me, dx, N_STATES), "fmi2GetDerivatives");
+    qdd[0] = dx[2];
+    qdd[1] = dx[3];
+}
+
+typedef struct {
+    const char *name;
+    Derivative eval;
+} Variant;
+
+static const Variant variants[] = {
+    {"closed_form", eval_closed_form},
+    {"newton_euler", eval_newton_euler},
+    {"fmi2", eval_fmi2},
+};
+#define N_VARIANTS ((int)(sizeof variants / sizeof variants[0]))
+
+static void context_init(Context *ctx) {
+    const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01};   /* SPEC's defaults */
+    ctx->parameters = (CfParameters){p.m1, p.m2, p.l, p.g, p.fp, p.fa};
+    cartpole_build_chain(&p, &ctx->chain);
+    ctx->me = new_instance(fmi2ModelExchange);
+    initialize(ctx->me, fmi2ModelExchange);
+}
+
+/* n chained calls from x0: each result moves the state (semi-implicit Euler), so no call
+ * can start before the previous one has finished. Returns the final q2, so that nothing
+ * can be optimized away. */
+static double chain_calls(const Variant *v, Context *ctx, const double x0[N_STATES], long n) {
+    double x[N_STATES] = {x0[0], x0[1], x0[2], x0[3]}, qdd[2];
+    for (long k = 0; k < n; k++) {
+        v->eval(ctx, x, qdd);
+        x[2] += CHAIN_STEP * qdd[0];
+        x[3] += CHAIN_STEP * qdd[1];
+        x[0] += CHAIN_STEP * x[2];
+        x[1] += CHAIN_STEP * x[3];
+    }
+    return x[1];
+}
+
+/* ---- co-simulation and the RK4 comparison ---- */
+
+typedef struct {
+    double h;                       /* communication step */
+    double speed;                   /* simulated s per wall s (median of repeats) */
+    double steps, rhs, jacobians;   /* CVODE counters per simulated second */
+    double error;                   /* max |x(10) - x_ref(10)| over the four states */
+    double x[N_STATES];
+} CsResult;
+
+static double max_error(const double x[N_STATES], const double ref[N_STATES]) {
+    double e = 0.0;
+    for (int i = 0; i < N_STATES; i++) e = fmax(e, fabs(x[i] - ref[i]));
+    return e;
+}
+
+/* one 10 s co-simulation run with communication step h; returns its wall time */
+static double cs_run(fmi2Component cs, double h, double x[N_STATES], OdeStats *stats) {
+    static const fmi2ValueReference vr[N_STATES] = {VR_q1, VR_q2, VR_qd1, VR_qd2};
+    const long n = lround(STOP_TIME / h);
+    check(fmi2Reset(cs), "fmi2Reset");
+    initialize(cs, fmi2CoSimulation);
+    const OdeStats before = ode_stats(((FmuInstance *)cs)->ode);
+    const double t0 = now();
+    for (long k = 0; k < n; k++) check(fmi2DoStep(cs, (double)k * h, h, fmi2True), "fmi2DoStep");
+    const double wall = now() - t0;
+    const OdeStats after = ode_stats(((FmuInstance *)cs)->ode);
+    stats->steps = after.steps - before.steps;
+    stats->rhs_evaluations = after.rhs_evaluations - before.rhs_evaluations;
+    stats->jacobian_evaluations = after.jacobian_evaluations - before.jacobian_evaluations;
+    check(fmi2GetReal(cs, vr, N_STATES, x), "fmi2GetReal");
+    return wall;
+}
+
+static void rhs(fmi2Component me, const double x[N_STATES], double dx[N_STATES]) {
+    check(fmi2SetContinuousStates(me, x, N_STATES), "fmi2SetContinuousStates");
+    check(fmi2GetDerivatives(me, dx, N_STATES), "fmi2GetDerivatives");
+}
+
+/* classic RK4 over [0, 10] with n equal steps, on the FMU's own derivatives; returns wall time */
+static double rk4_run(fmi2Component me, const double x0[N_STATES], long n, double x[N_STATES]) {
+    const double h = STOP_TIME / (double)n;
+    double k1[N_STATES], k2[N_STATES], k3[N_STATES], k4[N_STATES], y[N_STATES];
+    memcpy(x, x0, N_STATES * sizeof *x);
+    const double t0 = now();
+    for (long s = 0; s < n; s++) {
+        rhs(me, x, k1);
+        for (int i = 0; i < N_STATES; i++) y[i] = x[i] + 0.5 * h * k1[i];
+        rhs(me, y, k2);
+        for (int i = 0; i < N_STATES; i++) y[i] = x[i] + 0.5 * h * k2[i];
+        rhs(me, y, k3);
+        for (int i = 0; i < N_STATES; i++) y[i] = x[i] + h * k3[i];
+        rhs(me, y, k4);
+        for (int i = 0; i < N_STATES; i++) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    return now() - t0;
+}
+
+typedef struct {
+    double target;        /* the CVODE error to match */
+    long steps;           /* RK4 steps over 10 s */
+    double h, error, speed, rhs_per_second;
+} Rk4Result;
+
+static double rk4_error(fmi2Component me, const double x0[N_STATES], const double ref[N_STATES], long n) {
+    double x[N_STATES];
+    rk4_run(me, x0, n, x);
+    return max_error(x, ref);
+}
+
+/* (about) the fewest RK4 steps over 10 s whose error is at most target: doubling from
+ * 100 steps, then bisection to 1% of the step count */
+static Rk4Result rk4_match(fmi2Component me, const double x0[N_STATES], const double ref[N_STATES],
+                           double target, int repeats) {
+    Rk4Result r = {.target = target};
+    long lo = 50, hi = 100;
+    while (rk4_error(me, x0, ref, hi) > target) {
+        lo = hi;
+        hi *= 2;
+        if (hi > 10000000L) break;   /* h < 1 us: give up, report what that step gives */
+    }
+    while (hi - lo > 1 && hi - lo > hi / 100) {
+        const long mid = (lo + hi) / 2;
+        if (rk4_error(me, x0, ref, mid) > target) lo = mid;
+        else hi = mid;
+    }
+    double x[N_STATES], walls[MAX_REPEATS];
+    r.steps = hi;
+    r.h = STOP_TIME / (double)r.steps;
+    for (int k = 0; k < repeats; k++) walls[k] = rk4_run(me, x0, r.steps, x);
+    r.error = max_error(x, ref);
+    r.speed = STOP_TIME / median(walls, repeats);
+    r.rhs_per_second = 4.0 * (double)r.steps / STOP_TIME;
+    return r;
+}
+
+/* ---- output ---- */
+
+static void print_state(const char *key, const double x[N_STATES], const char *end) {
+    printf("    \"%s\": [%.17g, %.17g, %.17g, %.17g]%s\n", key, x[0], x[1], x[2], x[3], end);
+}
+
+int main(int argc, char **argv) {
+    int json = 0, repeats = 21;
+    for (int a = 1; a < argc; a++) {
+        if (strcmp(argv[a], "--json") == 0) {
+            json = 1;
+        } else if (strcmp(argv[a], "--repeats") == 0 && a + 1 < argc) {
+            repeats = atoi(argv[++a]);
+            if (repeats < 1 || repeats > MAX_REPEATS) repeats = 21;
+        } else if (strcmp(argv[a], "--calls") == 0 && a + 2 < argc) {
+            /* one variant only, for callgrind */
+            Context ctx;
+            double x0[N_STATES];
+            context_init(&ctx);
+            start_state(x0);
+            for (int v = 0; v < N_VARIANTS; v++) {
+                if (strcmp(variants[v].name, argv[a + 1]) == 0) {
+                    printf("%.17g\n", chain_calls(&variants[v], &ctx, x0, atol(argv[a + 2])));
+                    return 0;
+                }
+            }
+            fprintf(stderr, "bench: unknown variant %s\n", argv[a + 1]);
+            return 1;
+        } else {
+            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|fmi2 N\n");
+            return 1;
+        }
+    }
+
+    Context ctx;
+    double x0[N_STATES];
+    context_init(&ctx);
+    start_state(x0);
+
+    /* derivatives: variants interleaved within each repeat, median ns per call */
+    double ns[N_VARIANTS][MAX_REPEATS], ns_median[N_VARIANTS];
+    volatile double sink = 0.0;
+    for (int v = 0; v < N_VARIANTS; v++) sink += chain_calls(&variants[v], &ctx, x0, CHAIN_CALLS);  /* warm up */
+    for (int k = 0; k < repeats; k++) {
+        for (int v = 0; v < N_VARIANTS; v++) {
+            const double t0 = now();
+            sink += chain_calls(&variants[v], &ctx, x0, CHAIN_CALLS);
+            ns[v][k] = (now() - t0) * 1e9 / CHAIN_CALLS;
+        }
+    }
+    for (int v = 0; v < N_VARIANTS; v++) ns_median[v] = median(ns[v], repeats);
+
+    /* reference: RK4 at 10 us, and at 20 us for an estimate of its own error (RK4: /15) */
+    double ref[N_STATES], coarse[N_STATES];
+    const long ref_steps = lround(STOP_TIME / REFERENCE_STEP);
+    rk4_run(ctx.me, x0, ref_steps, ref);
+    rk4_run(ctx.me, x0, ref_steps / 2, coarse);
+    const double ref_error = max_error(coarse, ref) / 15.0;
+
+    /* co-simulation at 1 ms and 10 ms: interleaved repeats */
+    const int cs_repeats = repeats < 5 ? repeats : 5;
+    CsResult cs[2] = {{.h = 1e-3}, {.h = 1e-2}};
+    fmi2Component slave = new_instance(fmi2CoSimulation);
+    double walls[2][MAX_REPEATS];
+    for (int k = 0; k < cs_repeats; k++) {
+        for (int j = 0; j < 2; j++) {
+            OdeStats stats;
+            walls[j][k] = cs_run(slave, cs[j].h, cs[j].x, &stats);
+            cs[j].steps = (double)stats.steps / STOP_TIME;
+            cs[j].rhs = (double)stats.rhs_evaluations / STOP_TIME;
+            cs[j].jacobians = (double)stats.jacobian_evaluations / STOP_TIME;
+        }
+    }
+    Rk4Result rk4[2];
+    for (int j = 0; j < 2; j++) {
+        cs[j].speed = STOP_TIME / median(walls[j], cs_repeats);
+        cs[j].error = max_error(cs[j].x, ref);
+        rk4[j] = rk4_match(ctx.me, x0, ref, cs[j].error, cs_repeats);
+    }
+    const double rtol = fmu_relative_tolerance((FmuInstance *)slave);
+    fmi2FreeInstance(slave);
+    fmi2FreeInstance(ctx.me);
+
+    if (json) {
+        printf("{\n  \"derivatives_ns_per_call\": {");
+        for (int v = 0; v < N_VARIANTS; v++)
+            printf("%s\"%s\": %.4g", v ? ", " : "", variants[v].name, ns_median[v]);
+        printf("},\n  \"chain_calls\": %d,\n  \"repeats\": %d,\n", CHAIN_CALLS, repeats);
+        printf("  \"reference\": {\"method\": \"RK4\", \"h\": %g, \"error_estimate\": %.3g},\n",
+               REFERENCE_STEP, ref_error);
+        printf("  \"cosimulation\": [\n");
+        for (int j = 0; j < 2; j++) {
+            printf("    {\"h\": %g, \"rtol\": %g, \"sim_s_per_wall_s\": %.5g, \"cvode_steps_per_s\": %.6g, "
+                   "\"cvode_rhs_per_s\": %.6g, \"cvode_jacobians_per_s\": %.6g, \"error\": %.3g,\n",
+                   cs[j].h, rtol, cs[j].speed, cs[j].steps, cs[j].rhs, cs[j].jacobians, cs[j].error);
+            printf("     \"rk4\": {\"steps\": %ld, \"h\": %.6g, \"error\": %.3g, \"sim_s_per_wall_s\": %.5g, "
+                   "\"rhs_per_s\": %.6g}}%s\n",
+                   rk4[j].steps, rk4[j].h, rk4[j].error, rk4[j].speed, rk4[j].rhs_per_second, j ? "" : ",");
+        }
+        printf("  ],\n  \"final_state\": {\n");
+        print_state("reference", ref, ",");
+        print_state("cs_1ms", cs[0].x, ",");
+        print_state("cs_10ms", cs[1].x, "");
+        printf("  },\n  \"sink\": %.17g\n}\n", (double)sink);
+        return 0;
+    }
+
+    printf("derivative evaluation (median of %d x %d chained calls)\n", repeats, CHAIN_CALLS);
+    for (int v = 0; v < N_VARIANTS; v++)
+        printf("  %-14s %8.1f ns/call  %5.2fx closed form\n", variants[v].name, ns_median[v],
+               ns_median[v] / ns_median[0]);
+    printf("co-simulation, 10 s swing from the default start, rtol %g (reference: RK4 h = %g s, "
+           "its error ~%.1e)\n", rtol, REFERENCE_STEP, ref_error);
+    printf("  %-8s %12s %12s %12s %12s %10s | %-24s\n", "h", "sim s/wall s", "steps/s", "rhs/s", "jac/s",
+           "error", "RK4 at the same error");
+    for (int j = 0; j < 2; j++)
+        printf("  %-8g %12.4g %12.0f %12.0f %12.0f %10.2e | h = %.3g s: error %.2e, %.4g sim s/wall s, %.0f rhs/s\n",
+               cs[j].h, cs[j].speed, cs[j].steps, cs[j].rhs, cs[j].jacobians, cs[j].error, rk4[j].h,
+               rk4[j].error, rk4[j].speed, rk4[j].rhs_per_second);
+    return 0;
+}

@@ -1,0 +1,1129 @@
+/* The FMI 3.0 API (Model Exchange and Co-Simulation) over the framework core.
+ *
+ * The same rules as the FMI 2.0 layer (fmi2/fmi2_api.c): every function first checks
+ * its instance pointer and the life-cycle state against the mask of states in which
+ * FMI 3.0 allows the call (one table below); a refused call returns fmi3Error with a
+ * message naming the function and leaves the instance unchanged. A failure of the model
+ * itself (invalid parameters, a failed step) moves the instance to the error state, from
+ * which only getters, FMU state functions, fmi3Reset and fmi3FreeInstance are accepted.
+ *
+ * Value references: FMI 3.0 numbers all variables together. The value reference of a
+ * variable is its index in the generated table (sorted by type, then FMI 2.0 value
+ * reference: Float64 first, so they keep their FMI 2.0 numbers), and the independent
+ * variable `time` comes right after the table (tools/fmi3_description.py, same rule).
+ *
+ * Every function of fmi3Functions.h is defined, through the header's name macros only,
+ * so that a source build with FMI3_FUNCTION_PREFIX gets prefixed names. Those that do
+ * not apply to these models (clocks, scheduled execution, configuration mode, types
+ * without variables asked for nValueReferences > 0) return fmi3Error with a message. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi3Functions.h"
+#include "fmu_instance.h"
+#include "fmu_state.h"
+
+/* ---- where each call is allowed (FMI 3.0 state machines, sections 3.2 and 4.2) ---- */
+
+#define STEP_MODE FMU_STEP_COMPLETE   /* the framework's "step complete" is FMI 3.0's Step Mode */
+#define ANY_LIVE_STATE                                                                            \
+    (FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE |   \
+     STEP_MODE | FMU_TERMINATED | FMU_ERROR)
+#define READABLE                                                                                  \
+    (FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE | STEP_MODE | FMU_TERMINATED | \
+     FMU_ERROR)
+#define SETTABLE_DISCRETE (FMU_INSTANTIATED | FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | STEP_MODE)
+#define MODEL_EQUATIONS                                                                           \
+    (FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE | FMU_TERMINATED | FMU_ERROR)
+
+#define MASK_fmi3SetDebugLogging ANY_LIVE_STATE
+#define MASK_fmi3FreeInstance ANY_LIVE_STATE
+#define MASK_fmi3EnterInitializationMode FMU_INSTANTIATED
+#define MASK_fmi3ExitInitializationMode FMU_INITIALIZATION_MODE
+#define MASK_fmi3EnterEventMode (FMU_CONTINUOUS_TIME_MODE | STEP_MODE)
+#define MASK_fmi3Terminate (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE | STEP_MODE)
+#define MASK_fmi3Reset ANY_LIVE_STATE
+#define MASK_fmi3GetFloat64 READABLE
+#define MASK_fmi3GetInt32 READABLE
+#define MASK_fmi3GetBoolean READABLE
+#define MASK_fmi3SetFloat64 (SETTABLE_DISCRETE | FMU_CONTINUOUS_TIME_MODE)
+#define MASK_fmi3SetInt32 SETTABLE_DISCRETE
+#define MASK_fmi3SetBoolean SETTABLE_DISCRETE
+#define MASK_TYPE_WITHOUT_VARIABLES ANY_LIVE_STATE
+#define MASK_fmi3GetFMUState ANY_LIVE_STATE
+#define MASK_fmi3SetFMUState ANY_LIVE_STATE
+#define MASK_fmi3FreeFMUState ANY_LIVE_STATE
+#define MASK_fmi3SerializedFMUStateSize ANY_LIVE_STATE
+#define MASK_fmi3SerializeFMUState ANY_LIVE_STATE
+#define MASK_fmi3DeserializeFMUState ANY_LIVE_STATE
+#define MASK_fmi3GetDirectionalDerivative                                                         \
+    (FMU_INITIALIZATION_MODE | FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE | STEP_MODE | FMU_TERMINATED)
+#define MASK_fmi3GetAdjointDerivative MASK_fmi3GetDirectionalDerivative
+#define MASK_fmi3UpdateDiscreteStates FMU_EVENT_MODE
+#define MASK_fmi3EnterContinuousTimeMode FMU_EVENT_MODE
+#define MASK_fmi3CompletedIntegratorStep FMU_CONTINUOUS_TIME_MODE
+#define MASK_fmi3SetTime (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE)
+#define MASK_fmi3SetContinuousStates FMU_CONTINUOUS_TIME_MODE
+#define MASK_fmi3GetContinuousStateDerivatives MODEL_EQUATIONS
+#define MASK_fmi3GetEventIndicators MODEL_EQUATIONS
+#define MASK_fmi3GetContinuousStates MODEL_EQUATIONS
+#define MASK_fmi3GetNominalsOfContinuousStates (MODEL_EQUATIONS | FMU_INSTANTIATED)
+#define MASK_fmi3GetNumberOfEventIndicators (MODEL_EQUATIONS | FMU_INSTANTIATED)
+#define MASK_fmi3GetNumberOfContinuousStates (MODEL_EQUATIONS | FMU_INSTANTIATED)
+#define MASK_fmi3EnterStepMode FMU_EVENT_MODE
+#define MASK_fmi3GetOutputDerivatives (STEP_MODE | FMU_TERMINATED | FMU_ERROR)
+#define MASK_fmi3DoStep STEP_MODE
+
+/* Functions of one interface type only. */
+#define ME_ONLY 1
+#define CS_ONLY 2
+
+/* Enter an API function: resolve the instance, name the call, check the state.
+ * Returns fmi3Error from the caller when the call is not allowed. */
+#define BEGIN_MASK(function, mask, only)                                                          \
+    FmuInstance *inst = (FmuInstance *)instance;                                                   \
+    if (!inst) return fmi3Error;                                                                   \
+    inst->call = function;                                                                         \
+    if (!allowed(inst, mask, only)) return fmi3Error;
+#define BEGIN(function, only) BEGIN_MASK(#function, MASK_##function, only)
+
+static const char *state_name(FmuState state) {
+    switch (state) {
+    case FMU_INSTANTIATED: return "the instantiated state";
+    case FMU_INITIALIZATION_MODE: return "initialization mode";
+    case FMU_EVENT_MODE: return "event mode";
+    case FMU_CONTINUOUS_TIME_MODE: return "continuous-time mode";
+    case STEP_MODE: return "step mode";
+    case FMU_TERMINATED: return "the terminated state";
+    case FMU_ERROR: return "the error state (call fmi3Reset or fmi3FreeInstance)";
+    default: return "this state";
+    }
+}
+
+static bool allowed(FmuInstance *inst, unsigned mask, int only) {
+    if (only == ME_ONLY && inst->co_simulation) {
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
+        return false;
+    }
+    if (only == CS_ONLY && !inst->co_simulation) {
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
+        return false;
+    }
+    if (!(inst->state & mask)) {
+        fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s", state_name(inst->state));
+        return false;
+    }
+    return true;
+}
+
+/* A failure of the model: the simulation cannot go on with this instance. */
+static fmi3Status model_failed(FmuInstance *inst) {
+    inst->state = FMU_ERROR;
+    return fmi3Error;
+}
+
+static fmi3Status unsupported(FmuInstance *inst, const char *what) {
+    fmu_log(inst, FMU_LOG_ERROR, "not supported: %s", what);
+    return fmi3Error;
+}
+
+static fmi3Status null_argument(FmuInstance *inst, const char *name) {
+    fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", name);
+    return fmi3Error;
+}
+
+/* ---- logging; the instance's environment ---- */
+
+typedef struct {
+    fmi3InstanceEnvironment environment;
+    fmi3LogMessageCallback log_message;
+} Fmi3Environment;
+
+static void fmi3_log_sink(void *env, const char *instance_name, FmuLogLevel level, const char *category,
+                          const char *message) {
+    const Fmi3Environment *e = env;
+    (void)instance_name;
+    if (!e->log_message) return;
+    const fmi3Status status = level == FMU_LOG_ERROR ? fmi3Error : level == FMU_LOG_WARNING ? fmi3Warning : fmi3OK;
+    e->log_message(e->environment, status, category, message);
+}
+
+/* ---- inquiry, creation, destruction ---- */
+
+const char *fmi3GetVersion(void) { return fmi3Version; }
+
+fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
+                               const fmi3String categories[]) {
+    BEGIN(fmi3SetDebugLogging, 0)
+    const FmuModelInfo *info = inst->info;
+    if (nCategories > 0 && !categories) {
+        fmu_log(inst, FMU_LOG_ERROR, "categories is NULL but nCategories = %zu", nCategories);
+        return fmi3Error;
+    }
+    /* check every category before changing anything */
+    for (size_t k = 0; k < nCategories; k++) {
+        bool known = false;
+        for (size_t j = 0; categories[k] && j < info->n_log_categories; j++)
+            known = known || strcmp(categories[k], info->log_categories[j]) == 0;
+        if (!known) {
+            fmu_log(inst, FMU_LOG_ERROR, "unknown log category \"%s\"", categories[k] ? categories[k] : "(NULL)");
+            return fmi3Error;
+        }
+    }
+    inst->logging_on = loggingOn;
+    for (size_t k = 0; k < info->n_log_categories; k++) {
+        bool listed = nCategories == 0;
+        for (size_t j = 0; j < nCategories; j++)
+            listed = listed || strcmp(categories[j], info->log_categories[k]) == 0;
+        fmu_enable_log_category(inst, info->log_categories[k], listed);
+    }
+    return fmi3OK;
+}
+
+/* Log through the importer's logger before an instance exists. */
+static void log_without_instance(fmi3InstanceEnvironment environment, fmi3LogMessageCallback log_message,
+                                 const char *function, const char *format, ...) {
+    if (!log_message) return;
+    char message[512];
+    int used = snprintf(message, sizeof message, "%s: ", function);
+    if (used < 0 || (size_t)used >= sizeof message) used = 0;
+    va_list args;
+    va_start(args, format);
+    vsnprintf(message + used, sizeof message - (size_t)used, format, args);
+    va_end(args);
+    log_message(environment, fmi3Error, "logStatusError", message);
+}
+
+static FmuInstance *instantiate(const char *function, fmi3String instanceName, fmi3String instantiationToken,
+                                bool co_simulation, bool event_mode_used, fmi3Boolean loggingOn,
+                                fmi3InstanceEnvironment environment, fmi3LogMessageCallback logMessage) {
+    const FmuModelInfo *info = &fmu_model_info;
+    if (!instanceName || !instanceName[0]) {
+        log_without_instance(environment, logMessage, function, "instanceName must be a non-empty string");
+        return NULL;
+    }
+    if (!instantiationToken || strcmp(instantiationToken, info->guid) != 0) {
+        log_without_instance(environment, logMessage, function,
+                             "instantiationToken \"%s\" does not match this FMU's \"%s\"",
+                             instantiationToken ? instantiationToken : "(NULL)", info->guid);
+        return NULL;
+    }
+    if (co_simulation ? !info->co_simulation : !info->model_exchange) {
+        log_without_instance(environment, logMessage, function, "%s does not provide %s", info->model_identifier,
+                             co_simulation ? "Co-Simulation" : "Model Exchange");
+        return NULL;
+    }
+    Fmi3Environment *env = calloc(1, sizeof *env);
+    if (!env) {
+        log_without_instance(environment, logMessage, function, "out of memory");
+        return NULL;
+    }
+    env->environment = environment;
+    env->log_message = logMessage;
+    const FmuAllocator allocator = {calloc, free};
+    FmuInstance *inst = fmu_instance_new(instanceName, co_simulation, allocator, fmi3_log_sink, env, loggingOn);
+    if (!inst) {
+        free(env);
+        log_without_instance(environment, logMessage, function, "out of memory");
+        return NULL;
+    }
+    inst->co_simulation_event_mode = co_simulation && event_mode_used;
+    inst->call = function;
+    fmu_log(inst, FMU_LOG_CALL, "instance of %s created for %s", info->model_identifier,
+            co_simulation ? (event_mode_used ? "Co-Simulation with event mode" : "Co-Simulation")
+                          : "Model Exchange");
+    return inst;
+}
+
+fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String instantiationToken,
+                                          fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                          fmi3InstanceEnvironment instanceEnvironment,
+                                          fmi3LogMessageCallback logMessage) {
+    (void)resourcePath;
+    (void)visible;
+    return instantiate("fmi3InstantiateModelExchange", instanceName, instantiationToken, false, false, loggingOn,
+                       instanceEnvironment, logMessage);
+}
+
+fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String instantiationToken,
+                                         fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
+                                         fmi3Boolean eventModeUsed, fmi3Boolean earlyReturnAllowed,
+                                         const fmi3ValueReference requiredIntermediateVariables[],
+                                         size_t nRequiredIntermediateVariables,
+                                         fmi3InstanceEnvironment instanceEnvironment,
+                                         fmi3LogMessageCallback logMessage,
+                                         fmi3IntermediateUpdateCallback intermediateUpdate) {
+    (void)resourcePath;
+    (void)visible;
+    (void)earlyReturnAllowed;   /* this FMU never returns early */
+    (void)requiredIntermediateVariables;
+    (void)intermediateUpdate;   /* providesIntermediateUpdate is false: never called */
+    FmuInstance *inst = instantiate("fmi3InstantiateCoSimulation", instanceName, instantiationToken, true,
+                                    eventModeUsed, loggingOn, instanceEnvironment, logMessage);
+    if (inst && nRequiredIntermediateVariables > 0)
+        fmu_log(inst, FMU_LOG_WARNING, "%zu required intermediate variables ignored: providesIntermediateUpdate "
+                "is false, the FMU has no intermediate update mode", nRequiredIntermediateVariables);
+    return inst;
+}
+
+fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3String instantiationToken,
+                                               fmi3String resourcePath, fmi3Boolean visible,
+                                               fmi3Boolean loggingOn, fmi3InstanceEnvironment instanceEnvironment,
+                                               fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
+                                               fmi3LockPreemptionCallback lockPreemption,
+                                               fmi3UnlockPreemptionCallback unlockPreemption) {
+    (void)instanceName;
+    (void)instantiationToken;
+    (void)resourcePath;
+    (void)visible;
+    (void)loggingOn;
+    (void)clockUpdate;
+    (void)lockPreemption;
+    (void)unlockPreemption;
+    log_without_instance(instanceEnvironment, logMessage, "fmi3InstantiateScheduledExecution",
+                         "not supported: this FMU provides Model Exchange and/or Co-Simulation only");
+    return NULL;
+}
+
+void fmi3FreeInstance(fmi3Instance instance) {
+    FmuInstance *inst = (FmuInstance *)instance;
+    if (!inst) return;
+    inst->call = "fmi3FreeInstance";
+    if (!allowed(inst, MASK_fmi3FreeInstance, 0)) return;
+    Fmi3Environment *env = inst->log_env;
+    fmu_instance_free(inst);
+    free(env);
+}
+
+/* ---- initialization, events, termination, reset ---- */
+
+fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
+                                       fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+    BEGIN(fmi3EnterInitializationMode, 0)
+    if (!isfinite(startTime)) {
+        fmu_log(inst, FMU_LOG_ERROR, "startTime = %g is not finite", startTime);
+        return fmi3Error;
+    }
+    if (stopTimeDefined && (!isfinite(stopTime) || stopTime < startTime)) {
+        fmu_log(inst, FMU_LOG_ERROR, "stopTime = %g must be finite and >= startTime = %g", stopTime, startTime);
+        return fmi3Error;
+    }
+    if (toleranceDefined && !(tolerance > 0.0 && tolerance < 1.0)) {
+        fmu_log(inst, FMU_LOG_ERROR, "tolerance = %g must lie in (0, 1)", tolerance);
+        return fmi3Error;
+    }
+    inst->tolerance_defined = toleranceDefined;
+    inst->tolerance = tolerance;
+    inst->start_time = inst->time = startTime;
+    inst->stop_time_defined = stopTimeDefined;
+    inst->stop_time = stopTime;
+    inst->state = FMU_INITIALIZATION_MODE;
+    return fmi3OK;
+}
+
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
+    BEGIN(fmi3ExitInitializationMode, 0)
+    if (!fmu_update(inst)) return model_failed(inst);
+    inst->last_successful_time = inst->time;
+    /* Model Exchange and Co-Simulation with eventModeUsed continue in event mode */
+    inst->state = inst->co_simulation && !inst->co_simulation_event_mode ? STEP_MODE : FMU_EVENT_MODE;
+    return fmi3OK;
+}
+
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
+    BEGIN(fmi3EnterEventMode, 0)
+    if (inst->co_simulation && !inst->co_simulation_event_mode) {
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created with eventModeUsed = false");
+        return fmi3Error;
+    }
+    inst->state = FMU_EVENT_MODE;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Terminate(fmi3Instance instance) {
+    BEGIN(fmi3Terminate, 0)
+    inst->state = FMU_TERMINATED;
+    return fmi3OK;
+}
+
+fmi3Status fmi3Reset(fmi3Instance instance) {
+    BEGIN(fmi3Reset, 0)
+    fmu_instance_reset(inst);
+    return fmi3OK;
+}
+
+fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
+                                    fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
+                                    fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
+                                    fmi3Float64 *nextEventTime) {
+    BEGIN(fmi3UpdateDiscreteStates, 0)
+    if (!discreteStatesNeedUpdate) return null_argument(inst, "discreteStatesNeedUpdate");
+    if (!terminateSimulation) return null_argument(inst, "terminateSimulation");
+    if (!nominalsOfContinuousStatesChanged) return null_argument(inst, "nominalsOfContinuousStatesChanged");
+    if (!valuesOfContinuousStatesChanged) return null_argument(inst, "valuesOfContinuousStatesChanged");
+    if (!nextEventTimeDefined) return null_argument(inst, "nextEventTimeDefined");
+    if (!nextEventTime) return null_argument(inst, "nextEventTime");
+    /* no discrete states, no time or state events: the values set in event mode just hold */
+    if (!fmu_update(inst)) return model_failed(inst);
+    *discreteStatesNeedUpdate = fmi3False;
+    *terminateSimulation = fmi3False;
+    *nominalsOfContinuousStatesChanged = fmi3False;
+    *valuesOfContinuousStatesChanged = fmi3False;
+    *nextEventTimeDefined = fmi3False;
+    *nextEventTime = 0.0;
+    return fmi3OK;
+}
+
+/* ---- value references ---- */
+
+static const char *type_name(FmuType type) {
+    return type == FMU_REAL ? "Float64" : type == FMU_INTEGER ? "Int32" : "Boolean";
+}
+
+static const char *causality_name(FmuCausality causality) {
+    static const char *const names[] = {"parameter", "calculatedParameter", "input", "output",
+                                        "local", "independent"};
+    return names[causality];
+}
+
+static const char *variability_name(FmuVariability variability) {
+    static const char *const names[] = {"constant", "fixed", "tunable", "discrete", "continuous"};
+    return names[variability];
+}
+
+/* the FMI 3.0 value reference of `time`: right after the variable table */
+static fmi3ValueReference time_vr(const FmuInstance *inst) { return (fmi3ValueReference)inst->info->n_variables; }
+
+/* The variable with FMI 3.0 value reference vr, or NULL (for `time` too). */
+static const FmuVariable *variable_of(const FmuInstance *inst, fmi3ValueReference vr) {
+    return vr < inst->info->n_variables ? &inst->info->variables[vr] : NULL;
+}
+
+/* May variable v be written in the instance's current state? (FMI 3.0, 2.3.x state tables) */
+static bool settable(const FmuInstance *inst, const FmuVariable *v) {
+    const bool input = v->causality == FMU_INPUT;
+    const bool has_start = v->initial == FMU_EXACT || v->initial == FMU_APPROX || input ||
+                           (v->causality == FMU_PARAMETER && v->initial == FMU_INITIAL_NONE);
+    if (v->variability == FMU_CONSTANT) return false;
+    switch (inst->state) {
+    case FMU_INSTANTIATED:
+    case FMU_INITIALIZATION_MODE: return has_start;
+    case FMU_EVENT_MODE:
+    case STEP_MODE: return input || (v->causality == FMU_PARAMETER && v->variability == FMU_TUNABLE);
+    case FMU_CONTINUOUS_TIME_MODE: return input && v->variability == FMU_CONTINUOUS;
+    default: return false;
+    }
+}
+
+/* Resolve and check all value references before anything is read or written, so a refused
+ * call changes nothing. `time` is a Float64 that can be read, never set. */
+static bool check_references(FmuInstance *inst, FmuType type, const fmi3ValueReference vr[], size_t nvr,
+                             const void *values, size_t n_values, bool for_setting) {
+    if (nvr == 0 && n_values == 0) return true;
+    if (!vr || !values) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL with nValueReferences = %zu", !vr ? "valueReferences" : "values", nvr);
+        return false;
+    }
+    if (n_values != nvr) {
+        fmu_log(inst, FMU_LOG_ERROR, "nValues = %zu, but the %zu variables asked for are scalars", n_values, nvr);
+        return false;
+    }
+    for (size_t k = 0; k < nvr; k++) {
+        const FmuVariable *v = variable_of(inst, vr[k]);
+        if (type == FMU_REAL && vr[k] == time_vr(inst)) {
+            if (!for_setting) continue;
+            fmu_log(inst, FMU_LOG_ERROR, "time (vr %u) is the independent variable: it cannot be set", vr[k]);
+            return false;
+        }
+        if (!v) {
+            fmu_log(inst, FMU_LOG_ERROR, "unknown value reference %u", vr[k]);
+            return false;
+        }
+        if (v->type != type) {
+            fmu_log(inst, FMU_LOG_ERROR, "vr %u is %s, a %s variable, not %s", vr[k], v->name, type_name(v->type),
+                    type_name(type));
+            return false;
+        }
+        if (for_setting && !settable(inst, v)) {
+            fmu_log(inst, FMU_LOG_ERROR, "variable %s (vr %u, causality %s, variability %s) cannot be set in %s",
+                    v->name, vr[k], causality_name(v->causality), variability_name(v->variability),
+                    state_name(inst->state));
+            return false;
+        }
+    }
+    return true;
+}
+
+/* Values that depend on others are brought up to date before they are read, in every
+ * state (after fmi3Terminate the final values must be readable). When they cannot be
+ * computed the read fails rather than hand out stale or non-finite numbers. */
+static fmi3Status update_for_reading(FmuInstance *inst, const fmi3ValueReference vr[], size_t nvr) {
+    bool calculated = vr == NULL;   /* NULL: the caller reads derivatives */
+    for (size_t k = 0; k < nvr && !calculated; k++) {
+        const FmuVariable *v = variable_of(inst, vr[k]);
+        calculated = v && (v->initial == FMU_CALCULATED || v->causality == FMU_CALCULATED_PARAMETER);
+    }
+    if (!calculated || fmu_update(inst)) return fmi3OK;
+    return model_failed(inst);
+}
+
+/* after a write: a tunable parameter changed after initialization takes effect now */
+static fmi3Status apply_written(FmuInstance *inst) {
+    if ((inst->state & (FMU_EVENT_MODE | STEP_MODE)) && inst->parameters_dirty && !fmu_update(inst))
+        return model_failed(inst);
+    return fmi3OK;
+}
+
+/* ---- getting and setting values ---- */
+
+fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Float64 values[], size_t nValues) {
+    BEGIN(fmi3GetFloat64, 0)
+    if (!check_references(inst, FMU_REAL, valueReferences, nValueReferences, values, nValues, false))
+        return fmi3Error;
+    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++) {
+        const FmuVariable *v = variable_of(inst, valueReferences[k]);
+        values[k] = v ? inst->values.real[v->vr] : inst->time;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        fmi3Int32 values[], size_t nValues) {
+    BEGIN(fmi3GetInt32, 0)
+    if (!check_references(inst, FMU_INTEGER, valueReferences, nValueReferences, values, nValues, false))
+        return fmi3Error;
+    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++)
+        values[k] = (fmi3Int32)inst->values.integer[variable_of(inst, valueReferences[k])->vr];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          fmi3Boolean values[], size_t nValues) {
+    BEGIN(fmi3GetBoolean, 0)
+    if (!check_references(inst, FMU_BOOLEAN, valueReferences, nValueReferences, values, nValues, false))
+        return fmi3Error;
+    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++)
+        values[k] = inst->values.boolean[variable_of(inst, valueReferences[k])->vr] != 0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Float64 values[], size_t nValues) {
+    BEGIN(fmi3SetFloat64, 0)
+    if (!check_references(inst, FMU_REAL, valueReferences, nValueReferences, values, nValues, true))
+        return fmi3Error;
+    /* inputs and states must be finite at once; parameters are judged as a whole in
+     * fmi3ExitInitializationMode, where their relations are known */
+    for (size_t k = 0; k < nValueReferences; k++) {
+        const FmuVariable *v = variable_of(inst, valueReferences[k]);
+        if (v->causality != FMU_PARAMETER && !isfinite(values[k])) {
+            fmu_log(inst, FMU_LOG_ERROR, "%s = %g refused: the value must be finite", v->name, values[k]);
+            return fmi3Error;
+        }
+    }
+    for (size_t k = 0; k < nValueReferences; k++) {
+        const FmuVariable *v = variable_of(inst, valueReferences[k]);
+        inst->values.real[v->vr] = values[k];
+        fmu_touch(inst, v);
+    }
+    return apply_written(inst);
+}
+
+fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        const fmi3Int32 values[], size_t nValues) {
+    BEGIN(fmi3SetInt32, 0)
+    if (!check_references(inst, FMU_INTEGER, valueReferences, nValueReferences, values, nValues, true))
+        return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++) {
+        const FmuVariable *v = variable_of(inst, valueReferences[k]);
+        inst->values.integer[v->vr] = (int)values[k];
+        fmu_touch(inst, v);
+    }
+    return apply_written(inst);
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                          const fmi3Boolean values[], size_t nValues) {
+    BEGIN(fmi3SetBoolean, 0)
+    if (!check_references(inst, FMU_BOOLEAN, valueReferences, nValueReferences, values, nValues, true))
+        return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++) {
+        const FmuVariable *v = variable_of(inst, valueReferences[k]);
+        inst->values.boolean[v->vr] = values[k] ? 1 : 0;
+        fmu_touch(inst, v);
+    }
+    return apply_written(inst);
+}
+
+/* Types these models have no variables of (and clocks): an access to nothing succeeds,
+ * any value reference is refused, naming the variable it does belong to. */
+static fmi3Status no_variables(FmuInstance *inst, const char *type, const fmi3ValueReference vr[], size_t nvr) {
+    if (nvr == 0) return fmi3OK;
+    if (!vr) return null_argument(inst, "valueReferences");
+    const FmuVariable *v = variable_of(inst, vr[0]);
+    if (v)
+        fmu_log(inst, FMU_LOG_ERROR, "vr %u is %s, a %s variable: this FMU has no %s variables", vr[0], v->name,
+                type_name(v->type), type);
+    else if (vr[0] == time_vr(inst))
+        fmu_log(inst, FMU_LOG_ERROR, "vr %u is time, a Float64 variable: this FMU has no %s variables", vr[0], type);
+    else
+        fmu_log(inst, FMU_LOG_ERROR, "unknown value reference %u: this FMU has no %s variables", vr[0], type);
+    return fmi3Error;
+}
+
+#define NO_VARIABLES_GETTER(Name, Type, CType)                                                   \
+    fmi3Status Name(fmi3Instance instance, const fmi3ValueReference valueReferences[],            \
+                    size_t nValueReferences, CType values[], size_t nValues) {                    \
+        BEGIN_MASK(#Name, READABLE, 0)                                                             \
+        (void)values;                                                                              \
+        (void)nValues;                                                                             \
+        return no_variables(inst, Type, valueReferences, nValueReferences);                        \
+    }
+#define NO_VARIABLES_SETTER(Name, Type, CType, mask)                                             \
+    fmi3Status Name(fmi3Instance instance, const fmi3ValueReference valueReferences[],            \
+                    size_t nValueReferences, const CType values[], size_t nValues) {              \
+        BEGIN_MASK(#Name, mask, 0)                                                                 \
+        (void)values;                                                                              \
+        (void)nValues;                                                                             \
+        return no_variables(inst, Type, valueReferences, nValueReferences);                        \
+    }
+
+NO_VARIABLES_GETTER(fmi3GetFloat32, "Float32", fmi3Float32)
+NO_VARIABLES_GETTER(fmi3GetInt8, "Int8", fmi3Int8)
+NO_VARIABLES_GETTER(fmi3GetUInt8, "UInt8", fmi3UInt8)
+NO_VARIABLES_GETTER(fmi3GetInt16, "Int16", fmi3Int16)
+NO_VARIABLES_GETTER(fmi3GetUInt16, "UInt16", fmi3UInt16)
+NO_VARIABLES_GETTER(fmi3GetUInt32, "UInt32", fmi3UInt32)
+NO_VARIABLES_GETTER(fmi3GetInt64, "Int64", fmi3Int64)
+NO_VARIABLES_GETTER(fmi3GetUInt64, "UInt64", fmi3UInt64)
+NO_VARIABLES_GETTER(fmi3GetString, "String", fmi3String)
+NO_VARIABLES_SETTER(fmi3SetFloat32, "Float32", fmi3Float32, MASK_fmi3SetFloat64)
+NO_VARIABLES_SETTER(fmi3SetInt8, "Int8", fmi3Int8, SETTABLE_DISCRETE)
+NO_VARIABLES_SETTER(fmi3SetUInt8, "UInt8", fmi3UInt8, SETTABLE_DISCRETE)
+NO_VARIABLES_SETTER(fmi3SetInt16, "Int16", fmi3Int16, SETTABLE_DISCRETE)
+NO_VARIABLES_SETTER(fmi3SetUInt16, "UInt16", fmi3UInt16, SETTABLE_DISCRETE)
+NO_VARIABLES_SETTER(fmi3SetUInt32, "UInt32", fmi3UInt32, SETTABLE_DISCRETE)
+NO_VARIABLES_SETTER(fmi3SetInt64, "Int64", fmi3Int64, SETTABLE_DISCRETE)
+NO_VARIABLES_SETTER(fmi3SetUInt64, "UInt64", fmi3UInt64, SETTABLE_DISCRETE)
+NO_VARIABLES_SETTER(fmi3SetString, "String", fmi3String, SETTABLE_DISCRETE)
+
+fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         size_t valueSizes[], fmi3Binary values[], size_t nValues) {
+    BEGIN_MASK("fmi3GetBinary", READABLE, 0)
+    (void)valueSizes;
+    (void)values;
+    (void)nValues;
+    return no_variables(inst, "Binary", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                         const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
+    BEGIN_MASK("fmi3SetBinary", SETTABLE_DISCRETE, 0)
+    (void)valueSizes;
+    (void)values;
+    (void)nValues;
+    return no_variables(inst, "Binary", valueReferences, nValueReferences);
+}
+
+/* ---- clocks: none ---- */
+
+fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        fmi3Clock values[]) {
+    BEGIN_MASK("fmi3GetClock", ANY_LIVE_STATE, 0)
+    (void)values;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        const fmi3Clock values[]) {
+    BEGIN_MASK("fmi3SetClock", ANY_LIVE_STATE, 0)
+    (void)values;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                  size_t nValueReferences, fmi3Float64 intervals[],
+                                  fmi3IntervalQualifier qualifiers[]) {
+    BEGIN_MASK("fmi3GetIntervalDecimal", ANY_LIVE_STATE, 0)
+    (void)intervals;
+    (void)qualifiers;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                   size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
+                                   fmi3IntervalQualifier qualifiers[]) {
+    BEGIN_MASK("fmi3GetIntervalFraction", ANY_LIVE_STATE, 0)
+    (void)counters;
+    (void)resolutions;
+    (void)qualifiers;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, fmi3Float64 shifts[]) {
+    BEGIN_MASK("fmi3GetShiftDecimal", ANY_LIVE_STATE, 0)
+    (void)shifts;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
+    BEGIN_MASK("fmi3GetShiftFraction", ANY_LIVE_STATE, 0)
+    (void)counters;
+    (void)resolutions;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                  size_t nValueReferences, const fmi3Float64 intervals[]) {
+    BEGIN_MASK("fmi3SetIntervalDecimal", ANY_LIVE_STATE, 0)
+    (void)intervals;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                   size_t nValueReferences, const fmi3UInt64 counters[],
+                                   const fmi3UInt64 resolutions[]) {
+    BEGIN_MASK("fmi3SetIntervalFraction", ANY_LIVE_STATE, 0)
+    (void)counters;
+    (void)resolutions;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                               size_t nValueReferences, const fmi3Float64 shifts[]) {
+    BEGIN_MASK("fmi3SetShiftDecimal", ANY_LIVE_STATE, 0)
+    (void)shifts;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                size_t nValueReferences, const fmi3UInt64 counters[],
+                                const fmi3UInt64 resolutions[]) {
+    BEGIN_MASK("fmi3SetShiftFraction", ANY_LIVE_STATE, 0)
+    (void)counters;
+    (void)resolutions;
+    return no_variables(inst, "Clock", valueReferences, nValueReferences);
+}
+
+fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
+                                      fmi3Float64 activationTime) {
+    BEGIN_MASK("fmi3ActivateModelPartition", ANY_LIVE_STATE, 0)
+    (void)clockReference;
+    (void)activationTime;
+    return unsupported(inst, "scheduled execution: this FMU has no clocks and no model partitions");
+}
+
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+    BEGIN_MASK("fmi3EvaluateDiscreteStates", ANY_LIVE_STATE, 0)
+    return unsupported(inst, "providesEvaluateDiscreteStates is false (the model has no discrete states)");
+}
+
+/* ---- configuration mode and dependencies: not provided ---- */
+
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+    BEGIN_MASK("fmi3EnterConfigurationMode", ANY_LIVE_STATE, 0)
+    return unsupported(inst, "configuration mode: this FMU has no structural parameters");
+}
+
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+    BEGIN_MASK("fmi3ExitConfigurationMode", ANY_LIVE_STATE, 0)
+    return unsupported(inst, "configuration mode: this FMU has no structural parameters");
+}
+
+fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
+                                               size_t *nDependencies) {
+    BEGIN_MASK("fmi3GetNumberOfVariableDependencies", ANY_LIVE_STATE, 0)
+    (void)valueReference;
+    (void)nDependencies;
+    return unsupported(inst, "providesPerElementDependencies is false: the ModelStructure of the model "
+                             "description lists the dependencies");
+}
+
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
+                                       size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
+                                       size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
+                                       size_t nDependencies) {
+    BEGIN_MASK("fmi3GetVariableDependencies", ANY_LIVE_STATE, 0)
+    (void)dependent;
+    (void)elementIndicesOfDependent;
+    (void)independents;
+    (void)elementIndicesOfIndependents;
+    (void)dependencyKinds;
+    (void)nDependencies;
+    return unsupported(inst, "providesPerElementDependencies is false: the ModelStructure of the model "
+                             "description lists the dependencies");
+}
+
+/* ---- FMU state (the byte format is in fmu_state.h) ---- */
+
+/* An fmi3FMUState: the serialized bytes themselves, so that getting, setting and
+ * (de)serializing all go through one validated format. */
+typedef struct {
+    size_t size;
+    unsigned char bytes[];
+} Fmi3Snapshot;
+
+static bool state_supported(FmuInstance *inst) {
+    if (inst->info->can_get_and_set_state) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "not supported: canGetAndSetFMUState is false");
+    return false;
+}
+
+static Fmi3Snapshot *new_snapshot(FmuInstance *inst, size_t size) {
+    Fmi3Snapshot *snapshot = calloc(1, sizeof *snapshot + size);
+    if (!snapshot) {
+        fmu_log(inst, FMU_LOG_ERROR, "out of memory for an FMU state of %zu bytes", size);
+        return NULL;
+    }
+    snapshot->size = size;
+    return snapshot;
+}
+
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    BEGIN(fmi3GetFMUState, 0)
+    if (!state_supported(inst)) return fmi3Error;
+    if (!FMUState) return null_argument(inst, "FMUState");
+    /* the snapshot holds current values, not those of before the last set */
+    if (inst->state != FMU_INSTANTIATED && inst->state != FMU_ERROR && !fmu_update(inst)) return model_failed(inst);
+    const size_t size = fmu_state_size(inst);
+    Fmi3Snapshot *snapshot = *FMUState;
+    /* an existing state is overwritten (FMI 3.0, 2.2.10) */
+    if (!snapshot || snapshot->size != size) {
+        Fmi3Snapshot *fresh = new_snapshot(inst, size);
+        if (!fresh) return fmi3Error;
+        free(snapshot);
+        snapshot = fresh;
+    }
+    fmu_state_write(inst, snapshot->bytes);
+    *FMUState = snapshot;
+    return fmi3OK;
+}
+
+/* validate a snapshot's bytes for this instance, logging why not */
+static bool valid_bytes(FmuInstance *inst, const unsigned char *bytes, size_t size) {
+    char why[256];
+    if (fmu_state_check(inst, bytes, size, why, sizeof why)) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "FMU state refused: %s", why);
+    return false;
+}
+
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
+    BEGIN(fmi3SetFMUState, 0)
+    if (!state_supported(inst)) return fmi3Error;
+    const Fmi3Snapshot *snapshot = FMUState;
+    if (!snapshot) return null_argument(inst, "FMUState");
+    if (!valid_bytes(inst, snapshot->bytes, snapshot->size)) return fmi3Error;
+    return fmu_state_restore(inst, snapshot->bytes, snapshot->size) ? fmi3OK : fmi3Error;
+}
+
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
+    BEGIN(fmi3FreeFMUState, 0)
+    if (!state_supported(inst)) return fmi3Error;
+    if (!FMUState) return null_argument(inst, "FMUState");
+    free(*FMUState);
+    *FMUState = NULL;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
+    BEGIN(fmi3SerializedFMUStateSize, 0)
+    if (!state_supported(inst)) return fmi3Error;
+    if (!FMUState) return null_argument(inst, "FMUState");
+    if (!size) return null_argument(inst, "size");
+    *size = ((const Fmi3Snapshot *)FMUState)->size;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
+                                 size_t size) {
+    BEGIN(fmi3SerializeFMUState, 0)
+    if (!state_supported(inst)) return fmi3Error;
+    const Fmi3Snapshot *snapshot = FMUState;
+    if (!snapshot) return null_argument(inst, "FMUState");
+    if (!serializedState) return null_argument(inst, "serializedState");
+    if (size < snapshot->size) {
+        fmu_log(inst, FMU_LOG_ERROR, "size = %zu is too small: the state needs %zu bytes", size, snapshot->size);
+        return fmi3Error;
+    }
+    memcpy(serializedState, snapshot->bytes, snapshot->size);
+    return fmi3OK;
+}
+
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
+                                   fmi3FMUState *FMUState) {
+    BEGIN(fmi3DeserializeFMUState, 0)
+    if (!state_supported(inst)) return fmi3Error;
+    if (!FMUState) return null_argument(inst, "FMUState");
+    if (!valid_bytes(inst, serializedState, size)) return fmi3Error;
+    Fmi3Snapshot *snapshot = new_snapshot(inst, size);
+    if (!snapshot) return fmi3Error;
+    memcpy(snapshot->bytes, serializedState, size);
+    free(*FMUState);
+    *FMUState = snapshot;
+    return fmi3OK;
+}
+
+/* ---- partial derivatives ---- */
+
+/* Check the arguments shared by the directional and the adjoint derivative: knowns are
+ * continuous states or inputs, unknowns any Float64 variable of the table, and the seed
+ * and sensitivity have n_seed and n_sensitivity elements. */
+static bool derivative_arguments(FmuInstance *inst, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                 const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                 size_t nSeed, size_t n_seed, const fmi3Float64 sensitivity[], size_t nSensitivity,
+                                 size_t n_sensitivity) {
+    const FmuModelInfo *info = inst->info;
+    if (!info->provides_directional_derivative) {
+        unsupported(inst, "providesDirectionalDerivatives is false");
+        return false;
+    }
+    if ((nKnowns > 0 && !knowns) || (nUnknowns > 0 && !unknowns) || (nSeed > 0 && !seed) ||
+        (nSensitivity > 0 && !sensitivity)) {
+        fmu_log(inst, FMU_LOG_ERROR, "NULL array with nUnknowns = %zu, nKnowns = %zu, nSeed = %zu, "
+                "nSensitivity = %zu", nUnknowns, nKnowns, nSeed, nSensitivity);
+        return false;
+    }
+    if (nSeed != n_seed || nSensitivity != n_sensitivity) {
+        fmu_log(inst, FMU_LOG_ERROR, "nSeed = %zu and nSensitivity = %zu must be %zu and %zu (all variables are "
+                "scalars)", nSeed, nSensitivity, n_seed, n_sensitivity);
+        return false;
+    }
+    for (size_t k = 0; k < nKnowns; k++) {
+        const FmuVariable *v = variable_of(inst, knowns[k]);
+        bool state = false;
+        for (size_t i = 0; v && i < info->n_states; i++) state = state || info->state_vr[i] == v->vr;
+        if (!v || v->type != FMU_REAL || !(state || v->causality == FMU_INPUT)) {
+            fmu_log(inst, FMU_LOG_ERROR, "known vr %u is not a continuous state or input", knowns[k]);
+            return false;
+        }
+    }
+    for (size_t k = 0; k < nUnknowns; k++) {
+        const FmuVariable *v = variable_of(inst, unknowns[k]);
+        if (!v || v->type != FMU_REAL) {
+            fmu_log(inst, FMU_LOG_ERROR, "unknown vr %u is not a Float64 variable of the model", unknowns[k]);
+            return false;
+        }
+    }
+    for (size_t k = 0; k < nSeed; k++) {
+        if (!isfinite(seed[k])) {
+            fmu_log(inst, FMU_LOG_ERROR, "seed[%zu] = %g is not finite", k, seed[k]);
+            return false;
+        }
+    }
+    return true;
+}
+
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                        const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                        size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
+    BEGIN(fmi3GetDirectionalDerivative, 0)
+    const FmuModelInfo *info = inst->info;
+    if (!derivative_arguments(inst, unknowns, nUnknowns, knowns, nKnowns, seed, nSeed, nKnowns, sensitivity,
+                              nSensitivity, nUnknowns))
+        return fmi3Error;
+    /* Float64 value references are the Real indices of the table */
+    memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
+    for (size_t k = 0; k < nKnowns; k++) inst->seed[knowns[k]] += seed[k];
+    if (!fmu_directional_derivative(inst, inst->seed, inst->tangent)) return model_failed(inst);
+    for (size_t k = 0; k < nUnknowns; k++) sensitivity[k] = inst->tangent[unknowns[k]];
+    return fmi3OK;
+}
+
+/* seed^T J, one column of the Jacobian J = d unknowns / d knowns per known, from the same
+ * forward tangents as the directional derivative */
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns,
+                                    const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
+                                    size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
+    BEGIN(fmi3GetAdjointDerivative, 0)
+    const FmuModelInfo *info = inst->info;
+    if (!derivative_arguments(inst, unknowns, nUnknowns, knowns, nKnowns, seed, nSeed, nUnknowns, sensitivity,
+                              nSensitivity, nKnowns))
+        return fmi3Error;
+    memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
+    for (size_t j = 0; j < nKnowns; j++) {
+        inst->seed[knowns[j]] = 1.0;
+        const bool ok = fmu_directional_derivative(inst, inst->seed, inst->tangent);
+        inst->seed[knowns[j]] = 0.0;
+        if (!ok) return model_failed(inst);
+        double sum = 0.0;
+        for (size_t i = 0; i < nUnknowns; i++) sum += seed[i] * inst->tangent[unknowns[i]];
+        sensitivity[j] = sum;
+    }
+    return fmi3OK;
+}
+
+/* ---- Model Exchange ---- */
+
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+    BEGIN(fmi3EnterContinuousTimeMode, ME_ONLY)
+    inst->state = FMU_CONTINUOUS_TIME_MODE;
+    return fmi3OK;
+}
+
+fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
+    BEGIN(fmi3CompletedIntegratorStep, ME_ONLY)
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!enterEventMode) return null_argument(inst, "enterEventMode");
+    if (!terminateSimulation) return null_argument(inst, "terminateSimulation");
+    *enterEventMode = fmi3False;
+    *terminateSimulation = fmi3False;
+    return fmi3OK;
+}
+
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
+    BEGIN(fmi3SetTime, ME_ONLY)
+    if (!isfinite(time)) {
+        fmu_log(inst, FMU_LOG_ERROR, "time = %g is not finite", time);
+        return fmi3Error;
+    }
+    inst->time = time;
+    inst->values_dirty = true;
+    return fmi3OK;
+}
+
+/* check a state-sized array argument */
+static bool state_array(FmuInstance *inst, const void *array, size_t n, const char *what) {
+    if (n != inst->info->n_states) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s has %zu elements, this model has %zu continuous states", what, n,
+                inst->info->n_states);
+        return false;
+    }
+    if (n > 0 && !array) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", what);
+        return false;
+    }
+    return true;
+}
+
+fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
+                                   size_t nContinuousStates) {
+    BEGIN(fmi3SetContinuousStates, ME_ONLY)
+    const FmuModelInfo *info = inst->info;
+    if (!state_array(inst, continuousStates, nContinuousStates, "continuousStates")) return fmi3Error;
+    for (size_t i = 0; i < nContinuousStates; i++) {
+        if (!isfinite(continuousStates[i])) {
+            fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
+                    info->variables[info->state_vr[i]].name, continuousStates[i]);
+            return fmi3Error;
+        }
+    }
+    for (size_t i = 0; i < nContinuousStates; i++) inst->values.real[info->state_vr[i]] = continuousStates[i];
+    inst->values_dirty = true;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
+                                             size_t nContinuousStates) {
+    BEGIN(fmi3GetContinuousStateDerivatives, ME_ONLY)
+    if (!state_array(inst, derivatives, nContinuousStates, "derivatives")) return fmi3Error;
+    if (update_for_reading(inst, NULL, 0) != fmi3OK) return fmi3Error;
+    for (size_t i = 0; i < nContinuousStates; i++)
+        derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
+    BEGIN(fmi3GetEventIndicators, ME_ONLY)
+    (void)eventIndicators;
+    if (nEventIndicators != 0) {
+        fmu_log(inst, FMU_LOG_ERROR, "nEventIndicators = %zu, but this model has no event indicators",
+                nEventIndicators);
+        return fmi3Error;
+    }
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
+    BEGIN(fmi3GetContinuousStates, ME_ONLY)
+    if (!state_array(inst, continuousStates, nContinuousStates, "continuousStates")) return fmi3Error;
+    for (size_t i = 0; i < nContinuousStates; i++)
+        continuousStates[i] = inst->values.real[inst->info->state_vr[i]];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
+                                             size_t nContinuousStates) {
+    BEGIN(fmi3GetNominalsOfContinuousStates, ME_ONLY)
+    if (!state_array(inst, nominals, nContinuousStates, "nominals")) return fmi3Error;
+    for (size_t i = 0; i < nContinuousStates; i++) nominals[i] = inst->info->state_nominal[i];
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
+    BEGIN(fmi3GetNumberOfEventIndicators, ME_ONLY)
+    if (!nEventIndicators) return null_argument(inst, "nEventIndicators");
+    *nEventIndicators = 0;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
+    BEGIN(fmi3GetNumberOfContinuousStates, ME_ONLY)
+    if (!nContinuousStates) return null_argument(inst, "nContinuousStates");
+    *nContinuousStates = inst->info->n_states;
+    return fmi3OK;
+}
+
+/* ---- Co-Simulation ---- */
+
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    BEGIN(fmi3EnterStepMode, CS_ONLY)
+    inst->state = STEP_MODE;
+    return fmi3OK;
+}
+
+fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                                    size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
+                                    size_t nValues) {
+    BEGIN(fmi3GetOutputDerivatives, CS_ONLY)
+    (void)valueReferences;
+    (void)orders;
+    (void)values;
+    if (nValueReferences == 0 && nValues == 0) return fmi3OK;
+    return unsupported(inst, "maxOutputDerivativeOrder is 0");
+}
+
+fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
+                      fmi3Float64 communicationStepSize, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation, fmi3Boolean *earlyReturn,
+                      fmi3Float64 *lastSuccessfulTime) {
+    BEGIN(fmi3DoStep, CS_ONLY)
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!eventHandlingNeeded) return null_argument(inst, "eventHandlingNeeded");
+    if (!terminateSimulation) return null_argument(inst, "terminateSimulation");
+    if (!earlyReturn) return null_argument(inst, "earlyReturn");
+    if (!lastSuccessfulTime) return null_argument(inst, "lastSuccessfulTime");
+    const double t = currentCommunicationPoint, h = communicationStepSize;
+    /* the importer's time must be ours, up to rounding of its own accumulation */
+    const double slack = 1e-9 * fmax(1.0, fabs(inst->time));
+    if (!isfinite(t) || fabs(t - inst->time) > slack) {
+        fmu_log(inst, FMU_LOG_ERROR, "currentCommunicationPoint = %.17g does not match the FMU's time %.17g",
+                t, inst->time);
+        return fmi3Error;
+    }
+    if (!(h > 0.0) || !isfinite(h)) {
+        fmu_log(inst, FMU_LOG_ERROR, "communicationStepSize = %g must be finite and > 0", h);
+        return fmi3Error;
+    }
+    if (inst->stop_time_defined && t + h > inst->stop_time + slack) {
+        fmu_log(inst, FMU_LOG_ERROR, "step to t = %.17g goes past stopTime = %.17g", t + h, inst->stop_time);
+        return fmi3Error;
+    }
+    /* no events, never an early return, never a request to stop */
+    *eventHandlingNeeded = fmi3False;
+    *terminateSimulation = fmi3False;
+    *earlyReturn = fmi3False;
+    inst->time = t;
+    const bool ok = fmu_advance(inst, h);
+    *lastSuccessfulTime = inst->last_successful_time;
+    return ok ? fmi3OK : model_failed(inst);
+}

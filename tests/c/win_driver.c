@@ -1,0 +1,403 @@
+/* A small FMI importer for the platform tests: loads an FMU's shared library (LoadLibrary on
+ * Windows, dlopen elsewhere), runs Model Exchange (fixed-step RK4 over the FMU's derivatives) and
+ * Co-Simulation (doStep), an FMU state round trip and directional derivatives, and prints every
+ * result with 17 significant digits. tests/test_windows.py runs it cross-compiled under wine
+ * against the .dll and natively against the .so, and compares the two outputs.
+ *
+ *   win_driver fmi2|fmi3 LIBRARY TOKEN cartpole VR_q1 VR_q2 VR_qd1 VR_qd2 VR_tau1 VR_E VR_der_qd1
+ *   win_driver fmi2|fmi3 LIBRARY TOKEN controller VR_q1 VR_q2 VR_qd1 VR_qd2 VR_tau1 VR_mode
+ *
+ * Value references come from the model description, read by the test. Exit code 0 when every
+ * call succeeded. */
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifdef _WIN32
+#include <windows.h>
+#else
+#include <dlfcn.h>
+#endif
+
+#include "fmi2FunctionTypes.h"
+#include "fmi3FunctionTypes.h"
+
+static void *library;
+
+typedef void (*Function)(void);
+
+/* an exported function; C allows casting it to its real function pointer type */
+static Function symbol(const char *name) {
+    Function f = NULL;
+#ifdef _WIN32
+    FARPROC p = GetProcAddress((HMODULE)library, name);
+#else
+    void *p = dlsym(library, name);
+#endif
+    if (p) memcpy(&f, &p, sizeof f);
+    if (!f) {
+        fprintf(stderr, "symbol %s not found\n", name);
+        exit(2);
+    }
+    return f;
+}
+
+#define LOAD(type, name) type *name = (type *)symbol(#name)
+
+static int failures;
+
+static void check(int status, const char *what) {
+    if (status != 0) {
+        fprintf(stderr, "%s returned status %d\n", what, status);
+        failures++;
+    }
+}
+
+static void print_values(const char *label, double t, const double *v, size_t n) {
+    printf("%s %.17g", label, t);
+    for (size_t i = 0; i < n; i++) printf(" %.17g", v[i]);
+    printf("\n");
+}
+
+/* ---- FMI 2.0 ---- */
+
+static void fmi2_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                        fmi2String message, ...) {
+    (void)env;
+    va_list args;
+    va_start(args, message);
+    fprintf(stderr, "[%s %d %s] ", name, (int)status, category);
+    vfprintf(stderr, message, args);
+    fprintf(stderr, "\n");
+    va_end(args);
+}
+
+static void fmi2_cartpole(const char *guid, const unsigned *vr) {
+    LOAD(fmi2InstantiateTYPE, fmi2Instantiate);
+    LOAD(fmi2FreeInstanceTYPE, fmi2FreeInstance);
+    LOAD(fmi2SetupExperimentTYPE, fmi2SetupExperiment);
+    LOAD(fmi2EnterInitializationModeTYPE, fmi2EnterInitializationMode);
+    LOAD(fmi2ExitInitializationModeTYPE, fmi2ExitInitializationMode);
+    LOAD(fmi2NewDiscreteStatesTYPE, fmi2NewDiscreteStates);
+    LOAD(fmi2EnterContinuousTimeModeTYPE, fmi2EnterContinuousTimeMode);
+    LOAD(fmi2SetTimeTYPE, fmi2SetTime);
+    LOAD(fmi2SetContinuousStatesTYPE, fmi2SetContinuousStates);
+    LOAD(fmi2GetContinuousStatesTYPE, fmi2GetContinuousStates);
+    LOAD(fmi2GetDerivativesTYPE, fmi2GetDerivatives);
+    LOAD(fmi2SetRealTYPE, fmi2SetReal);
+    LOAD(fmi2GetRealTYPE, fmi2GetReal);
+    LOAD(fmi2GetDirectionalDerivativeTYPE, fmi2GetDirectionalDerivative);
+    LOAD(fmi2DoStepTYPE, fmi2DoStep);
+    LOAD(fmi2GetFMUstateTYPE, fmi2GetFMUstate);
+    LOAD(fmi2SetFMUstateTYPE, fmi2SetFMUstate);
+    LOAD(fmi2FreeFMUstateTYPE, fmi2FreeFMUstate);
+    LOAD(fmi2SerializedFMUstateSizeTYPE, fmi2SerializedFMUstateSize);
+    LOAD(fmi2SerializeFMUstateTYPE, fmi2SerializeFMUstate);
+    LOAD(fmi2DeSerializeFMUstateTYPE, fmi2DeSerializeFMUstate);
+    LOAD(fmi2TerminateTYPE, fmi2Terminate);
+    const fmi2CallbackFunctions callbacks = {fmi2_logger, calloc, free, NULL, NULL};
+    const fmi2ValueReference q2 = vr[1], tau1 = vr[4], E = vr[5], der_qd1 = vr[6];
+    const fmi2ValueReference states[4] = {vr[0], vr[1], vr[2], vr[3]};
+
+    /* Model Exchange: RK4 with h = 1 ms over 2 s from q2 = 0.5, tau1 = 0.3 */
+    fmi2Component me = fmi2Instantiate("me", fmi2ModelExchange, guid, "", &callbacks, fmi2False, fmi2False);
+    if (!me) { fprintf(stderr, "fmi2Instantiate (ME) failed\n"); exit(3); }
+    const double start_q2 = 0.5, force = 0.3;
+    check(fmi2SetupExperiment(me, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
+    check(fmi2EnterInitializationMode(me), "fmi2EnterInitializationMode");
+    check(fmi2SetReal(me, &q2, 1, &start_q2), "fmi2SetReal");
+    check(fmi2SetReal(me, &tau1, 1, &force), "fmi2SetReal");
+    check(fmi2ExitInitializationMode(me), "fmi2ExitInitializationMode");
+    fmi2EventInfo info;
+    check(fmi2NewDiscreteStates(me, &info), "fmi2NewDiscreteStates");
+    check(fmi2EnterContinuousTimeMode(me), "fmi2EnterContinuousTimeMode");
+    double x[4], k[4][4], y[4], t = 0.0;
+    const double h = 1e-3;
+    check(fmi2GetContinuousStates(me, x, 4), "fmi2GetContinuousStates");
+    const fmi2ValueReference knowns[3] = {vr[1], vr[3], vr[4]};
+    for (int j = 0; j < 3; j++) {
+        const double seed = 1.0;
+        double d = 0.0;
+        check(fmi2GetDirectionalDerivative(me, &der_qd1, 1, &knowns[j], 1, &seed, &d), "fmi2GetDirectionalDerivative");
+        printf("jacobian %d %.17g\n", j, d);
+    }
+    for (int n = 0; n < 2000; n++) {
+        static const double c[4] = {0.0, 0.5, 0.5, 1.0};
+        for (int s = 0; s < 4; s++) {
+            for (int i = 0; i < 4; i++) y[i] = x[i] + (s ? c[s] * h * k[s - 1][i] : 0.0);
+            check(fmi2SetTime(me, t + c[s] * h), "fmi2SetTime");
+            check(fmi2SetContinuousStates(me, y, 4), "fmi2SetContinuousStates");
+            check(fmi2GetDerivatives(me, k[s], 4), "fmi2GetDerivatives");
+        }
+        for (int i = 0; i < 4; i++) x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        t = (n + 1) * h;
+        if ((n + 1) % 250 == 0) print_values("me", t, x, 4);
+    }
+    check(fmi2SetContinuousStates(me, x, 4), "fmi2SetContinuousStates");
+    double energy;
+    check(fmi2GetReal(me, &E, 1, &energy), "fmi2GetReal");
+    print_values("me_energy", t, &energy, 1);
+    check(fmi2Terminate(me), "fmi2Terminate");
+    fmi2FreeInstance(me);
+
+    /* Co-Simulation: 10 s in steps of 10 ms, CVODE inside; state saved at 5 s and restored */
+    fmi2Component cs = fmi2Instantiate("cs", fmi2CoSimulation, guid, "", &callbacks, fmi2False, fmi2False);
+    if (!cs) { fprintf(stderr, "fmi2Instantiate (CS) failed\n"); exit(3); }
+    check(fmi2SetupExperiment(cs, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
+    check(fmi2EnterInitializationMode(cs), "fmi2EnterInitializationMode");
+    check(fmi2SetReal(cs, &q2, 1, &start_q2), "fmi2SetReal");
+    check(fmi2SetReal(cs, &tau1, 1, &force), "fmi2SetReal");
+    check(fmi2ExitInitializationMode(cs), "fmi2ExitInitializationMode");
+    unsigned char *bytes = NULL;
+    size_t size = 0;
+    double first[4];
+    for (int pass = 0; pass < 2; pass++) {
+        for (int n = pass ? 500 : 0; n < 1000; n++) {
+            check(fmi2DoStep(cs, n * 0.01, 0.01, fmi2True), "fmi2DoStep");
+            if (n == 499 && !pass) {
+                fmi2FMUstate state = NULL;
+                check(fmi2GetFMUstate(cs, &state), "fmi2GetFMUstate");
+                check(fmi2SerializedFMUstateSize(cs, state, &size), "fmi2SerializedFMUstateSize");
+                bytes = malloc(size);
+                check(fmi2SerializeFMUstate(cs, state, (fmi2Byte *)bytes, size), "fmi2SerializeFMUstate");
+                check(fmi2FreeFMUstate(cs, &state), "fmi2FreeFMUstate");
+            }
+            if ((n + 1) % 100 == 0 && !pass) {
+                check(fmi2GetReal(cs, states, 4, x), "fmi2GetReal");
+                print_values("cs", (n + 1) * 0.01, x, 4);
+            }
+        }
+        if (!pass) {
+            check(fmi2GetReal(cs, states, 4, first), "fmi2GetReal");
+            fmi2FMUstate state = NULL;
+            check(fmi2DeSerializeFMUstate(cs, (const fmi2Byte *)bytes, size, &state), "fmi2DeSerializeFMUstate");
+            check(fmi2SetFMUstate(cs, state), "fmi2SetFMUstate");
+            check(fmi2FreeFMUstate(cs, &state), "fmi2FreeFMUstate");
+        }
+    }
+    check(fmi2GetReal(cs, states, 4, x), "fmi2GetReal");
+    printf("state_round_trip %s\n", memcmp(x, first, sizeof x) == 0 ? "identical" : "differs");
+    printf("state_bytes %zu\n", size);
+    free(bytes);
+    check(fmi2Terminate(cs), "fmi2Terminate");
+    fmi2FreeInstance(cs);
+}
+
+static void fmi2_controller(const char *guid, const unsigned *vr) {
+    LOAD(fmi2InstantiateTYPE, fmi2Instantiate);
+    LOAD(fmi2FreeInstanceTYPE, fmi2FreeInstance);
+    LOAD(fmi2SetupExperimentTYPE, fmi2SetupExperiment);
+    LOAD(fmi2EnterInitializationModeTYPE, fmi2EnterInitializationMode);
+    LOAD(fmi2ExitInitializationModeTYPE, fmi2ExitInitializationMode);
+    LOAD(fmi2SetRealTYPE, fmi2SetReal);
+    LOAD(fmi2GetRealTYPE, fmi2GetReal);
+    LOAD(fmi2GetIntegerTYPE, fmi2GetInteger);
+    LOAD(fmi2DoStepTYPE, fmi2DoStep);
+    LOAD(fmi2TerminateTYPE, fmi2Terminate);
+    const fmi2CallbackFunctions callbacks = {fmi2_logger, calloc, free, NULL, NULL};
+    const fmi2ValueReference inputs[4] = {vr[0], vr[1], vr[2], vr[3]}, tau1 = vr[4], mode = vr[5];
+    fmi2Component c = fmi2Instantiate("controller", fmi2CoSimulation, guid, "", &callbacks, fmi2False, fmi2False);
+    if (!c) { fprintf(stderr, "fmi2Instantiate failed\n"); exit(3); }
+    check(fmi2SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
+    check(fmi2EnterInitializationMode(c), "fmi2EnterInitializationMode");
+    check(fmi2ExitInitializationMode(c), "fmi2ExitInitializationMode");
+    for (int n = 0; n < 100; n++) {
+        const double t = n * 0.05;
+        /* a measured trajectory that crosses both modes */
+        double x[4] = {0.2 * (t - 2.5), 3.2 - 0.7 * t, 0.2, -0.7};
+        fmi2Integer m = 0;
+        double u = 0.0;
+        check(fmi2SetReal(c, inputs, 4, x), "fmi2SetReal");
+        check(fmi2GetReal(c, &tau1, 1, &u), "fmi2GetReal");
+        check(fmi2GetInteger(c, &mode, 1, &m), "fmi2GetInteger");
+        printf("controller %.17g %.17g %d\n", t, u, (int)m);
+        check(fmi2DoStep(c, t, 0.05, fmi2True), "fmi2DoStep");
+    }
+    check(fmi2Terminate(c), "fmi2Terminate");
+    fmi2FreeInstance(c);
+}
+
+/* ---- FMI 3.0 ---- */
+
+static void fmi3_logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
+    (void)env;
+    fprintf(stderr, "[%d %s] %s\n", (int)status, category, message);
+}
+
+static void fmi3_cartpole(const char *token, const unsigned *vr) {
+    LOAD(fmi3InstantiateModelExchangeTYPE, fmi3InstantiateModelExchange);
+    LOAD(fmi3InstantiateCoSimulationTYPE, fmi3InstantiateCoSimulation);
+    LOAD(fmi3FreeInstanceTYPE, fmi3FreeInstance);
+    LOAD(fmi3EnterInitializationModeTYPE, fmi3EnterInitializationMode);
+    LOAD(fmi3ExitInitializationModeTYPE, fmi3ExitInitializationMode);
+    LOAD(fmi3UpdateDiscreteStatesTYPE, fmi3UpdateDiscreteStates);
+    LOAD(fmi3EnterContinuousTimeModeTYPE, fmi3EnterContinuousTimeMode);
+    LOAD(fmi3SetTimeTYPE, fmi3SetTime);
+    LOAD(fmi3SetContinuousStatesTYPE, fmi3SetContinuousStates);
+    LOAD(fmi3GetContinuousStatesTYPE, fmi3GetContinuousStates);
+    LOAD(fmi3GetContinuousStateDerivativesTYPE, fmi3GetContinuousStateDerivatives);
+    LOAD(fmi3SetFloat64TYPE, fmi3SetFloat64);
+    LOAD(fmi3GetFloat64TYPE, fmi3GetFloat64);
+    LOAD(fmi3GetDirectionalDerivativeTYPE, fmi3GetDirectionalDerivative);
+    LOAD(fmi3GetAdjointDerivativeTYPE, fmi3GetAdjointDerivative);
+    LOAD(fmi3DoStepTYPE, fmi3DoStep);
+    LOAD(fmi3GetFMUStateTYPE, fmi3GetFMUState);
+    LOAD(fmi3SetFMUStateTYPE, fmi3SetFMUState);
+    LOAD(fmi3FreeFMUStateTYPE, fmi3FreeFMUState);
+    LOAD(fmi3SerializedFMUStateSizeTYPE, fmi3SerializedFMUStateSize);
+    LOAD(fmi3SerializeFMUStateTYPE, fmi3SerializeFMUState);
+    LOAD(fmi3DeserializeFMUStateTYPE, fmi3DeserializeFMUState);
+    LOAD(fmi3TerminateTYPE, fmi3Terminate);
+    const fmi3ValueReference q2 = vr[1], tau1 = vr[4], E = vr[5], der_qd1 = vr[6];
+    const fmi3ValueReference states[4] = {vr[0], vr[1], vr[2], vr[3]};
+    const double start_q2 = 0.5, force = 0.3;
+    fmi3Boolean b[5];
+    double next_event;
+
+    fmi3Instance me = fmi3InstantiateModelExchange("me", token, "", fmi3False, fmi3False, NULL, fmi3_logger);
+    if (!me) { fprintf(stderr, "fmi3InstantiateModelExchange failed\n"); exit(3); }
+    check(fmi3SetFloat64(me, &q2, 1, &start_q2, 1), "fmi3SetFloat64");
+    check(fmi3EnterInitializationMode(me, fmi3False, 0.0, 0.0, fmi3False, 0.0), "fmi3EnterInitializationMode");
+    check(fmi3SetFloat64(me, &tau1, 1, &force, 1), "fmi3SetFloat64");
+    check(fmi3ExitInitializationMode(me), "fmi3ExitInitializationMode");
+    check(fmi3UpdateDiscreteStates(me, &b[0], &b[1], &b[2], &b[3], &b[4], &next_event), "fmi3UpdateDiscreteStates");
+    check(fmi3EnterContinuousTimeMode(me), "fmi3EnterContinuousTimeMode");
+    double x[4], k[4][4], y[4], t = 0.0;
+    const double h = 1e-3;
+    check(fmi3GetContinuousStates(me, x, 4), "fmi3GetContinuousStates");
+    const fmi3ValueReference knowns[3] = {vr[1], vr[3], vr[4]};
+    for (int j = 0; j < 3; j++) {
+        const double seed = 1.0;
+        double d = 0.0, a = 0.0;
+        check(fmi3GetDirectionalDerivative(me, &der_qd1, 1, &knowns[j], 1, &seed, 1, &d, 1),
+              "fmi3GetDirectionalDerivative");
+        check(fmi3GetAdjointDerivative(me, &der_qd1, 1, &knowns[j], 1, &seed, 1, &a, 1), "fmi3GetAdjointDerivative");
+        printf("jacobian %d %.17g\n", j, d);
+        printf("adjoint %d %.17g\n", j, a);
+    }
+    for (int n = 0; n < 2000; n++) {
+        static const double c[4] = {0.0, 0.5, 0.5, 1.0};
+        for (int s = 0; s < 4; s++) {
+            for (int i = 0; i < 4; i++) y[i] = x[i] + (s ? c[s] * h * k[s - 1][i] : 0.0);
+            check(fmi3SetTime(me, t + c[s] * h), "fmi3SetTime");
+            check(fmi3SetContinuousStates(me, y, 4), "fmi3SetContinuousStates");
+            check(fmi3GetContinuousStateDerivatives(me, k[s], 4), "fmi3GetContinuousStateDerivatives");
+        }
+        for (int i = 0; i < 4; i++) x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        t = (n + 1) * h;
+        if ((n + 1) % 250 == 0) print_values("me", t, x, 4);
+    }
+    check(fmi3SetContinuousStates(me, x, 4), "fmi3SetContinuousStates");
+    double energy;
+    check(fmi3GetFloat64(me, &E, 1, &energy, 1), "fmi3GetFloat64");
+    print_values("me_energy", t, &energy, 1);
+    check(fmi3Terminate(me), "fmi3Terminate");
+    fmi3FreeInstance(me);
+
+    fmi3Instance cs = fmi3InstantiateCoSimulation("cs", token, "", fmi3False, fmi3False, fmi3False, fmi3False, NULL, 0,
+                                                  NULL, fmi3_logger, NULL);
+    if (!cs) { fprintf(stderr, "fmi3InstantiateCoSimulation failed\n"); exit(3); }
+    check(fmi3SetFloat64(cs, &q2, 1, &start_q2, 1), "fmi3SetFloat64");
+    check(fmi3EnterInitializationMode(cs, fmi3False, 0.0, 0.0, fmi3False, 0.0), "fmi3EnterInitializationMode");
+    check(fmi3SetFloat64(cs, &tau1, 1, &force, 1), "fmi3SetFloat64");
+    check(fmi3ExitInitializationMode(cs), "fmi3ExitInitializationMode");
+    unsigned char *bytes = NULL;
+    size_t size = 0;
+    double first[4], last_time = 0.0;
+    for (int pass = 0; pass < 2; pass++) {
+        for (int n = pass ? 500 : 0; n < 1000; n++) {
+            check(fmi3DoStep(cs, n * 0.01, 0.01, fmi3True, &b[0], &b[1], &b[2], &last_time), "fmi3DoStep");
+            if (b[0] || b[1] || b[2]) fprintf(stderr, "unexpected fmi3DoStep flags\n"), failures++;
+            if (n == 499 && !pass) {
+                fmi3FMUState state = NULL;
+                check(fmi3GetFMUState(cs, &state), "fmi3GetFMUState");
+                check(fmi3SerializedFMUStateSize(cs, state, &size), "fmi3SerializedFMUStateSize");
+                bytes = malloc(size);
+                check(fmi3SerializeFMUState(cs, state, bytes, size), "fmi3SerializeFMUState");
+                check(fmi3FreeFMUState(cs, &state), "fmi3FreeFMUState");
+            }
+            if ((n + 1) % 100 == 0 && !pass) {
+                check(fmi3GetFloat64(cs, states, 4, x, 4), "fmi3GetFloat64");
+                print_values("cs", last_time, x, 4);
+            }
+        }
+        if (!pass) {
+            check(fmi3GetFloat64(cs, states, 4, first, 4), "fmi3GetFloat64");
+            fmi3FMUState state = NULL;
+            check(fmi3DeserializeFMUState(cs, bytes, size, &state), "fmi3DeserializeFMUState");
+            check(fmi3SetFMUState(cs, state), "fmi3SetFMUState");
+            check(fmi3FreeFMUState(cs, &state), "fmi3FreeFMUState");
+        }
+    }
+    check(fmi3GetFloat64(cs, states, 4, x, 4), "fmi3GetFloat64");
+    printf("state_round_trip %s\n", memcmp(x, first, sizeof x) == 0 ? "identical" : "differs");
+    printf("state_bytes %zu\n", size);
+    free(bytes);
+    check(fmi3Terminate(cs), "fmi3Terminate");
+    fmi3FreeInstance(cs);
+}
+
+static void fmi3_controller(const char *token, const unsigned *vr) {
+    LOAD(fmi3InstantiateCoSimulationTYPE, fmi3InstantiateCoSimulation);
+    LOAD(fmi3FreeInstanceTYPE, fmi3FreeInstance);
+    LOAD(fmi3EnterInitializationModeTYPE, fmi3EnterInitializationMode);
+    LOAD(fmi3ExitInitializationModeTYPE, fmi3ExitInitializationMode);
+    LOAD(fmi3SetFloat64TYPE, fmi3SetFloat64);
+    LOAD(fmi3GetFloat64TYPE, fmi3GetFloat64);
+    LOAD(fmi3GetInt32TYPE, fmi3GetInt32);
+    LOAD(fmi3DoStepTYPE, fmi3DoStep);
+    LOAD(fmi3TerminateTYPE, fmi3Terminate);
+    const fmi3ValueReference inputs[4] = {vr[0], vr[1], vr[2], vr[3]}, tau1 = vr[4], mode = vr[5];
+    fmi3Instance c = fmi3InstantiateCoSimulation("controller", token, "", fmi3False, fmi3False, fmi3False, fmi3False,
+                                                 NULL, 0, NULL, fmi3_logger, NULL);
+    if (!c) { fprintf(stderr, "fmi3InstantiateCoSimulation failed\n"); exit(3); }
+    check(fmi3EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0), "fmi3EnterInitializationMode");
+    check(fmi3ExitInitializationMode(c), "fmi3ExitInitializationMode");
+    fmi3Boolean b[3];
+    double last_time;
+    for (int n = 0; n < 100; n++) {
+        const double t = n * 0.05;
+        double x[4] = {0.2 * (t - 2.5), 3.2 - 0.7 * t, 0.2, -0.7};
+        fmi3Int32 m = 0;
+        double u = 0.0;
+        check(fmi3SetFloat64(c, inputs, 4, x, 4), "fmi3SetFloat64");
+        check(fmi3GetFloat64(c, &tau1, 1, &u, 1), "fmi3GetFloat64");
+        check(fmi3GetInt32(c, &mode, 1, &m, 1), "fmi3GetInt32");
+        printf("controller %.17g %.17g %d\n", t, u, (int)m);
+        check(fmi3DoStep(c, t, 0.05, fmi3True, &b[0], &b[1], &b[2], &last_time), "fmi3DoStep");
+    }
+    check(fmi3Terminate(c), "fmi3Terminate");
+    fmi3FreeInstance(c);
+}
+
+int main(int argc, char **argv) {
+    if (argc < 5) {
+        fprintf(stderr, "usage: %s fmi2|fmi3 LIBRARY TOKEN cartpole|controller VR...\n", argv[0]);
+        return 2;
+    }
+    const int fmi3 = strcmp(argv[1], "fmi3") == 0;
+    const int controller = strcmp(argv[4], "controller") == 0;
+    const int n_vr = controller ? 6 : 7;
+    if (argc != 5 + n_vr) {
+        fprintf(stderr, "%s needs %d value references\n", argv[4], n_vr);
+        return 2;
+    }
+    unsigned vr[7];
+    for (int i = 0; i < n_vr; i++) vr[i] = (unsigned)strtoul(argv[5 + i], NULL, 10);
+#ifdef _WIN32
+    library = (void *)LoadLibraryA(argv[2]);
+#else
+    library = dlopen(argv[2], RTLD_NOW | RTLD_LOCAL);
+#endif
+    if (!library) {
+        fprintf(stderr, "cannot load %s\n", argv[2]);
+        return 2;
+    }
+    if (fmi3)
+        controller ? fmi3_controller(argv[3], vr) : fmi3_cartpole(argv[3], vr);
+    else
+        controller ? fmi2_controller(argv[3], vr) : fmi2_cartpole(argv[3], vr);
+    printf("failures %d\n", failures);
+    return failures ? 1 : 0;
+}

@@ -1,0 +1,214 @@
+"""Helpers for the FMI 3.0 tests: the FMUs of dist/fmi3/, FMPy FMU3Model/FMU3Slave instances whose
+log messages are kept, and raw calls that return the status instead of raising.
+
+Imported by tests/test_fmi3*.py (fixtures: `from fmi3_support import *`)."""
+
+from __future__ import annotations
+
+import os
+from ctypes import POINTER, byref, c_double, c_size_t, cast
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Byte, fmi3Float64, fmi3FMUState, fmi3LogMessageCallback
+
+from conftest import DIST, _ensure_built
+
+FMI3_DIST = DIST / "fmi3"
+FMI3_OK, FMI3_WARNING, FMI3_DISCARD, FMI3_ERROR = 0, 1, 2, 3
+STATE_NAMES = ("q1", "q2", "qd1", "qd2")
+
+
+class Log3:
+    """A logMessage callback for FMU3Model/FMU3Slave.instantiate that keeps the messages."""
+
+    def __init__(self):
+        self.messages: list[tuple[int, str, str]] = []  # (status, category, message)
+
+    def __call__(self, environment, status, category, message):
+        self.messages.append((status, category.decode(), message.decode()))
+
+    def text(self) -> str:
+        return "\n".join(m for _, _, m in self.messages)
+
+    def errors(self) -> list[str]:
+        return [m for s, _, m in self.messages if s >= FMI3_ERROR]
+
+    def clear(self) -> None:
+        self.messages.clear()
+
+
+def fmi3_path(identifier: str = "CartPole") -> Path:
+    path = FMI3_DIST / f"{identifier}.fmu"
+    if not path.exists():
+        _ensure_built()
+    if not path.exists():  # dist/ predates the FMI 3.0 build
+        import subprocess
+        import sys
+        subprocess.run([sys.executable, str(DIST.parent / "build.py")], check=True)
+    return path
+
+
+def status_of(call, *args) -> int:
+    """The status of an FMPy-wrapped FMI call, without raising for errors."""
+    try:
+        result = call(*args)
+    except FMICallException as e:
+        return e.status
+    return result if isinstance(result, int) else FMI3_OK
+
+
+@pytest.fixture(scope="session")
+def fmu3_path() -> Path:
+    return fmi3_path("CartPole")
+
+
+@pytest.fixture(scope="session")
+def controller3_path() -> Path:
+    return fmi3_path("CartPoleController")
+
+
+@pytest.fixture(scope="session")
+def unzip3(fmu3_path, tmp_path_factory) -> str:
+    return extract(str(fmu3_path), unzipdir=str(tmp_path_factory.mktemp("CartPole3")))
+
+
+@pytest.fixture(scope="session")
+def controller_unzip3(controller3_path, tmp_path_factory) -> str:
+    return extract(str(controller3_path), unzipdir=str(tmp_path_factory.mktemp("CartPoleController3")))
+
+
+@pytest.fixture(scope="session")
+def md3(fmu3_path):
+    return read_model_description(str(fmu3_path))
+
+
+@pytest.fixture(scope="session")
+def controller_md3(controller3_path):
+    return read_model_description(str(controller3_path))
+
+
+@pytest.fixture(scope="session")
+def vr3(md3) -> dict[str, int]:
+    """FMI 3.0 value reference by name, from the FMU's own model description."""
+    return {v.name: v.valueReference for v in md3.modelVariables}
+
+
+def _make(created, md, unzipdir, kind, name, log, event_mode, token=None):
+    log = log or Log3()
+    cls = FMU3Model if kind == "ME" else FMU3Slave
+    fmu = cls(guid=token or md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+              instanceName=name)
+    if kind == "ME":
+        fmu.instantiate(loggingOn=True, logMessage=log)
+    else:
+        fmu.instantiate(loggingOn=True, eventModeUsed=event_mode, logMessage=log)
+    fmu._test_log = log
+    created.append(fmu)
+    return fmu, log
+
+
+@pytest.fixture
+def make3(md3, unzip3):
+    """make3('ME' | 'CS', name=..., event_mode=False) -> (fmu, log): an instantiated FMPy
+    FMU3Model/FMU3Slave of dist/fmi3/CartPole.fmu; freed afterwards."""
+    created = []
+    yield lambda kind="ME", name="instance", log=None, event_mode=False: _make(
+        created, md3, unzip3, kind, name, log, event_mode)
+    for fmu in created:
+        try:
+            fmu.freeInstance()
+        except Exception:
+            pass
+
+
+@pytest.fixture
+def make_controller3(controller_md3, controller_unzip3):
+    created = []
+    yield lambda name="controller", log=None, event_mode=False: _make(
+        created, controller_md3, controller_unzip3, "CS", name, log, event_mode)
+    for fmu in created:
+        try:
+            fmu.freeInstance()
+        except Exception:
+            pass
+
+
+def to_continuous_time(fmu, start: dict[int, float] | None = None, tolerance=None):
+    """An instantiated FMU3Model through initialization into continuous-time mode."""
+    if start:
+        fmu.setFloat64(list(start), list(start.values()))
+    fmu.enterInitializationMode(tolerance=tolerance, startTime=0.0)
+    fmu.exitInitializationMode()
+    fmu.updateDiscreteStates()
+    fmu.enterContinuousTimeMode()
+
+
+def to_step_mode(fmu, start: dict[int, float] | None = None, event_mode=False, stop_time=None):
+    if start:
+        fmu.setFloat64(list(start), list(start.values()))
+    fmu.enterInitializationMode(startTime=0.0, stopTime=stop_time)
+    fmu.exitInitializationMode()
+    if event_mode:
+        fmu.updateDiscreteStates()
+        fmu.enterStepMode()
+
+
+def ptr(a: np.ndarray):
+    return a.ctypes.data_as(POINTER(c_double))
+
+
+def get_states(fmu) -> np.ndarray:
+    x = np.zeros(4)
+    fmu.getContinuousStates(ptr(x), 4)
+    return x
+
+
+def set_states(fmu, x) -> None:
+    x = np.ascontiguousarray(x, dtype=float)
+    fmu.setContinuousStates(ptr(x), len(x))
+
+
+def derivatives(fmu) -> np.ndarray:
+    dx = np.zeros(4)
+    fmu.getContinuousStateDerivatives(ptr(dx), 4)
+    return dx
+
+
+def serialize(fmu) -> bytes:
+    state = fmu.getFMUState()
+    data = fmu.serializeFMUState(state)
+    fmu.freeFMUState(state)
+    return data
+
+
+def deserialize_status(fmu, data: bytes) -> tuple[int, fmi3FMUState]:
+    """Deserialize bytes into a fresh FMU state: (status, state)."""
+    from ctypes import create_string_buffer
+    state = fmi3FMUState()
+    buffer = create_string_buffer(data, size=len(data))
+    st = status_of(fmu.fmi3DeserializeFMUState, fmu.component, cast(buffer, POINTER(fmi3Byte)), len(data),
+                   byref(state))
+    return st, state
+
+
+def restore(fmu, data: bytes) -> None:
+    st, state = deserialize_status(fmu, data)
+    assert st == FMI3_OK
+    fmu.setFMUState(state)
+    fmu.freeFMUState(state)
+
+
+def float64_array(values):
+    return (fmi3Float64 * len(values))(*values)
+
+
+__all__ = ["FMI3_OK", "FMI3_WARNING", "FMI3_DISCARD", "FMI3_ERROR", "STATE_NAMES", "Log3", "fmi3_path", "status_of",
+           "fmu3_path", "controller3_path", "unzip3", "controller_unzip3", "md3", "controller_md3", "vr3", "make3",
+           "make_controller3", "to_continuous_time", "to_step_mode", "ptr", "get_states", "set_states", "derivatives",
+           "serialize",
+           "deserialize_status", "restore", "float64_array", "FMICallException", "c_size_t", "os",
+           "fmi3LogMessageCallback"]

@@ -1,0 +1,79 @@
+"""tools/portability.py and tools/fmi3_description.py as units: the integrator substitution, the
+choice of platforms, and the translation of the FMI 2.0 XML refusing what it does not know."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import ROOT
+
+sys.path.insert(0, str(ROOT / "tools"))
+import fmi3_description  # noqa: E402
+import portability  # noqa: E402
+
+
+def test_binaries_link_cvode_where_sources_list_the_portable_integrator(tmp_path):
+    listed = [tmp_path / "fmi2_api.c", tmp_path / "ode_portable.c", tmp_path / "model_variables.c"]
+    assert portability.binary_sources(listed, needs_cvode=True) == [listed[0], tmp_path / "ode_cvode.c", listed[2]]
+    assert portability.binary_sources(listed, needs_cvode=False) == listed
+    assert (ROOT / "fmu_src" / "framework" / "ode_cvode.c").exists()
+    assert (ROOT / "fmu_src" / "framework" / "ode_portable.c").exists()
+
+
+def test_xml_lists_the_portable_integrator():
+    text = (ROOT / "modelDescription.xml").read_text()
+    assert text.count('<File name="ode_portable.c"/>') == 2 and "ode_cvode.c" not in text
+
+
+@pytest.mark.parametrize("choice, have_cross, expected", [
+    ("auto", True, ["linux64", "win64"]), ("auto", False, ["linux64"]), ("linux64", True, ["linux64"]),
+    ("win64", True, ["linux64", "win64"]),
+])
+def test_platform_choice(choice, have_cross, expected, monkeypatch):
+    gcc = "/usr/bin/x86_64-w64-mingw32-gcc" if have_cross else None
+    monkeypatch.setattr(portability.cross, "compiler", lambda: gcc)
+    assert [p.name for p in portability.platforms(argparse.Namespace(platform=choice))] == expected
+
+
+def test_win64_without_the_cross_compiler_is_an_error(monkeypatch):
+    monkeypatch.setattr(portability.cross, "compiler", lambda: None)
+    with pytest.raises(portability.PortabilityError, match="scripts/setup-cross.sh"):
+        portability.platforms(argparse.Namespace(platform="win64"))
+
+
+def test_fmi3_sources_exchange_only_the_api():
+    fmi2 = ["fmi2_api.c", "fmu_instance.c", "ode_portable.c", "model_variables.c"]
+    assert fmi3_description.api_sources(fmi2) == ["fmi3_api.c", "fmu_instance.c", "ode_portable.c", "model_variables.c"]
+    with pytest.raises(fmi3_description.ModelDescriptionError):
+        fmi3_description.api_sources(["fmu_instance.c"])
+
+
+def _variant(tmp_path: Path, old: str, new: str) -> Path:
+    text = (ROOT / "modelDescription.xml").read_text()
+    assert old in text
+    path = tmp_path / "modelDescription.xml"
+    path.write_text(text.replace(old, new, 1))
+    return path
+
+
+@pytest.mark.parametrize("old, new, fragment", [
+    ('<ModelExchange modelIdentifier="CartPole"', '<ModelExchange modelIdentifier="CartPole" fancyFlag="true"',
+     "fancyFlag"),
+    ('<Real unit="kg" start="1.0"/>', '<Real unit="kg" start="1.0" wobble="2"/>', "wobble"),
+    ('<UnitDefinitions>', '<TypeDefinitions><SimpleType name="T"><Real/></SimpleType></TypeDefinitions>'
+                          '<UnitDefinitions>', "TypeDefinitions"),
+])
+def test_translation_refuses_what_it_does_not_know(old, new, fragment, tmp_path):
+    with pytest.raises(fmi3_description.ModelDescriptionError, match=fragment):
+        fmi3_description.model_description(_variant(tmp_path, old, new))
+
+
+def test_translation_is_deterministic_and_maps_derivatives():
+    a = fmi3_description.model_description(ROOT / "modelDescription.xml")
+    assert a == fmi3_description.model_description(ROOT / "modelDescription.xml")
+    # der(q1) (FMI 2.0 derivative="8", the index of q1) becomes the value reference of q1 (7)
+    assert 'name="der(q1)" valueReference="11"' in a and 'derivative="7"' in a

@@ -1,0 +1,192 @@
+"""Source-code FMUs that really build: every FMU's binaries/ is stripped and rebuilt from its sources/
+alone with FMPy's build_platform_binary (cmake and the system compiler, the FMI headers of fmpy, the
+files the FMI 2.0 <SourceFiles> or the FMI 3.0 sources/buildDescription.xml list; no SUNDIALS), as a
+third-party tool would. Then:
+
+- Model Exchange of a rebuilt FMU is bit-identical to the shipped binary (same C code, no integrator);
+- the controller (no continuous states) is bit-identical in Co-Simulation too;
+- CartPole's Co-Simulation in a source build integrates with ode_portable.c (Dormand-Prince 5(4)) where
+  the shipped binary uses CVODE: the two agree to the tolerance, checked at 1e-6 over a 10 s swing,
+  not bit for bit.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from conftest import DIST, LogCapture, capturing_callbacks
+from fmi3_support import fmi3_path
+
+FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu"]
+STATES = ["q1", "q2", "qd1", "qd2"]
+
+
+def _cmake_on_path() -> None:
+    """build_platform_binary runs `cmake`: the system's, or the one of the venv (pip package cmake)."""
+    if shutil.which("cmake") is None:
+        os.environ["PATH"] = str(Path(sys.executable).parent) + os.pathsep + os.environ.get("PATH", "")
+    if shutil.which("cmake") is None:
+        pytest.fail("cmake not found: apt-get install cmake (scripts/setup-cross.sh) or pip install cmake")
+
+
+def _rebuild(fmu: Path, work: Path) -> Path:
+    """fmu without binaries/, rebuilt from sources/ by FMPy, packed again as work/<name>."""
+    from fmpy.build import build_platform_binary
+    unzipdir = work / "unzipped"
+    extract(str(fmu), str(unzipdir))
+    shutil.rmtree(unzipdir / "binaries")
+    build = work / "cmake"
+    build.mkdir()
+    # -Werror with FMPy's all_warnings (-Wall -Wextra -Wpedantic): the sources build clean as C99
+    build_platform_binary(unzipdir, build_dir=build, all_warnings=True, cmake_options={"CMAKE_C_FLAGS": "-Werror"})
+    out = work / fmu.name
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+        for path in sorted(unzipdir.rglob("*")):
+            if path.is_file():
+                z.write(path, path.relative_to(unzipdir).as_posix())
+    return out
+
+
+@pytest.fixture(scope="module")
+def rebuilt(tmp_path_factory) -> dict[str, Path]:
+    _cmake_on_path()
+    fmi3_path("CartPole")  # dist/ is built
+    result = {}
+    for name in FMUS:
+        work = tmp_path_factory.mktemp(name.replace("/", "-").replace(".fmu", ""))
+        result[name] = _rebuild(DIST / name, work)
+    return result
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_sources_are_what_the_descriptions_list(name):
+    """sources/ holds the listed C files and the headers they include, nothing else; CartPole's list
+    has the portable integrator (CVODE cannot travel as source)."""
+    with zipfile.ZipFile(DIST / name) as z:
+        files = {n[len("sources/"):] for n in z.namelist() if n.startswith("sources/")}
+        xml = z.read("modelDescription.xml")
+        build_description = z.read("sources/buildDescription.xml") if "buildDescription.xml" in files \
+            else None
+    if build_description is None:
+        listed = {f.get("name") for f in ET.fromstring(xml).iter("File")}
+    else:
+        listed = {f.get("name") for f in ET.fromstring(build_description).iter("SourceFile")}
+        files.discard("buildDescription.xml")
+    assert {f for f in files if f.endswith(".c")} == listed
+    assert "ode_cvode.c" not in files
+    assert ("ode_portable.c" in listed) == name.endswith("CartPole.fmu")
+    assert ("fmi3_api.c" in listed) == name.startswith("fmi3/")
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_rebuilt_fmu_validates_and_exports_the_api(name, rebuilt):
+    assert validate_fmu(str(rebuilt[name])) == []
+    api = "fmi3" if name.startswith("fmi3/") else "fmi2"
+    folder = "x86_64-linux" if api == "fmi3" else "linux64"
+    identifier = Path(name).stem
+    with zipfile.ZipFile(rebuilt[name]) as z:
+        assert f"binaries/{folder}/{identifier}.so" in z.namelist()
+        so = rebuilt[name].parent / "check.so"
+        so.write_bytes(z.read(f"binaries/{folder}/{identifier}.so"))
+    symbols = set(subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True,
+                                 check=True).stdout.split()[2::3])
+    assert len({s for s in symbols if s.startswith(api)}) == (44 if api == "fmi2" else 75)
+    needed = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
+    assert "libsundials" not in needed and "cvode" not in " ".join(symbols).lower()
+
+
+@pytest.mark.parametrize("name", ["CartPole.fmu", "fmi3/CartPole.fmu"])
+def test_model_exchange_of_a_source_build_is_bit_identical(name, rebuilt):
+    kwargs = dict(fmi_type="ModelExchange", stop_time=10.0, output_interval=0.01, relative_tolerance=1e-10,
+                  start_values={"q2": 0.3, "m2": 0.4, "tau1": 0.1})
+    shipped = simulate_fmu(str(DIST / name), **kwargs)
+    source = simulate_fmu(str(rebuilt[name]), **kwargs)
+    for column in ["time", *STATES, "E", "tip_x", "tip_y"]:
+        assert np.array_equal(shipped[column], source[column]), column
+
+
+def _cs(fmu: Path, output_interval=0.01, **kwargs):
+    return simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=10.0, output_interval=output_interval, **kwargs)
+
+
+@pytest.mark.parametrize("name", ["CartPole.fmu", "fmi3/CartPole.fmu"])
+def test_co_simulation_of_a_source_build_agrees_with_cvode(name, rebuilt):
+    """Dormand-Prince 5(4) in the source build, CVODE in the shipped binary, both at the FMU's default
+    rtol = 1e-12, 10 s of the swing from q2 = 0.1 (which amplifies errors about 1e4-fold): the states
+    agree to 1e-6; a tight Model Exchange run is the referee."""
+    shipped, source = _cs(DIST / name), _cs(rebuilt[name])
+    reference = simulate_fmu(str(DIST / name), fmi_type="ModelExchange", stop_time=10.0, output_interval=0.01,
+                             relative_tolerance=1e-13)
+    assert np.array_equal(shipped["time"], source["time"])
+    worst = max(np.max(np.abs(shipped[s] - source[s])) for s in STATES)
+    assert 0 < worst <= 1e-6, worst  # not the same integrator, so not the same bits
+    assert max(np.max(np.abs(source[s] - reference[s])) for s in STATES) <= 1e-6
+    assert source["q2"].max() > np.pi / 2  # it really swung through hanging down
+
+
+def test_portable_integrator_follows_its_tolerance(rebuilt):
+    """Error control: with communication steps of 0.5 s the integrator chooses its own steps, and the
+    error against CVODE at 1e-12 falls with rtol."""
+    reference = _cs(DIST / "CartPole.fmu", output_interval=0.5)
+    errors = {}
+    for rtol in (1e-4, 1e-6, 1e-8):
+        run = _cs(rebuilt["CartPole.fmu"], output_interval=0.5, start_values={"rtol": rtol})
+        errors[rtol] = max(np.max(np.abs(run[s] - reference[s])) for s in STATES)
+    assert errors[1e-4] > 10 * errors[1e-6] > 100 * errors[1e-8], errors
+    assert errors[1e-8] < 1e-4 and errors[1e-4] < 1.0, errors
+
+
+def test_portable_integrator_reports_a_failed_step(rebuilt, tmp_path):
+    """Derivatives that overflow: the step fails with a message, as with CVODE (no hang, no NaN)."""
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(rebuilt["CartPole.fmu"]))
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(rebuilt["CartPole.fmu"]), str(tmp_path)),
+                    modelIdentifier="CartPole", instanceName="fail")
+    # our own callbacks, kept alive (FMPy's default logger can dangle once an FMU logs: conftest.py)
+    log = LogCapture()
+    callbacks = capturing_callbacks(log)
+    fmu.instantiate(callbacks=callbacks)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.setReal([vr["qd2"], vr["l"]], [1e154, 1e-3])
+    fmu.exitInitializationMode()
+    with pytest.raises(FMICallException) as failure:
+        fmu.doStep(0.0, 1.0)
+    assert failure.value.status == 3
+    assert all(np.isfinite(fmu.getReal([vr[s] for s in STATES])))
+    fmu.freeInstance()
+    assert "fmi2DoStep: step from t = 0 with h = 1 failed" in log.text(), log.text()
+    assert callbacks
+
+
+@pytest.mark.parametrize("name", ["CartPoleController.fmu", "fmi3/CartPoleController.fmu"])
+def test_controller_source_build_is_bit_identical(name, rebuilt):
+    """No continuous states, no integrator: Co-Simulation of the source build is the shipped one."""
+    t = np.linspace(0, 5, 501)
+    signals = np.array(list(zip(t, 0.2 * np.sin(t), np.pi * np.cos(0.5 * t), np.cos(t), -np.sin(2 * t))),
+                       dtype=[("time", float), ("q1", float), ("q2", float), ("qd1", float), ("qd2", float)])
+    runs = [simulate_fmu(str(f), stop_time=5.0, output_interval=0.01, input=signals,
+                         output=["tau1", "energy_error", "mode"]) for f in (DIST / name, rebuilt[name])]
+    for column in ["tau1", "energy_error", "mode"]:
+        assert np.array_equal(runs[0][column], runs[1][column]), column
+    assert set(runs[0]["mode"]) == {0, 1}
+
+
+def test_fmi2_and_fmi3_source_builds_agree_bit_for_bit(rebuilt):
+    """Both source builds run the same core with the same portable integrator."""
+    a, b = _cs(rebuilt["CartPole.fmu"]), _cs(rebuilt["fmi3/CartPole.fmu"])
+    for s in ["time", *STATES]:
+        assert np.array_equal(a[s], b[s]), s

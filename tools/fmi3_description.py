@@ -1,0 +1,199 @@
+"""The FMI 3.0 model description and build description of a model, generated from its
+FMI 2.0 modelDescription.xml, so that names, units, start values and structure are typed once.
+
+The FMI 2.0 XML stays the one source of truth. This module translates it:
+
+- ``ScalarVariable`` + ``Real``/``Integer``/``Boolean`` become ``Float64``/``Int32``/``Boolean``;
+- value references: FMI 3.0 wants them unique over all types, FMI 2.0 numbers each type
+  from 0. The FMI 3.0 value reference of a variable is its position in the C variable table
+  (tools/codegen.py sorts it by type, then FMI 2.0 value reference): Real vr k keeps k,
+  Integer vr k becomes n_real + k, Boolean vr k becomes n_real + n_integer + k. The
+  independent variable ``time``, which FMI 3.0 requires, gets the next one (the number of
+  variables). fmu_src/fmi3/fmi3_api.c follows the same rule;
+- ``derivative`` (an index in FMI 2.0) and the ModelStructure ``dependencies`` (indices) become
+  value references; ``Outputs/Unknown`` becomes ``Output``, ``Derivatives/Unknown``
+  ``ContinuousStateDerivative``, ``InitialUnknowns/Unknown`` ``InitialUnknown``;
+- capability flags get their FMI 3.0 names; ``providesAdjointDerivatives`` follows
+  ``providesDirectionalDerivative`` (the FMI 3.0 layer computes adjoints from the same tangents),
+  Co-Simulation gets ``hasEventMode="true"`` (the FMI 3.0 layer supports event mode);
+- the instantiation token is the FMI 2.0 GUID, so an FMU state saved by one version of the
+  FMU restores in the other.
+
+Anything the translation does not know (an attribute, a TypeDefinition, a String variable) is
+refused with ModelDescriptionError rather than dropped silently.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import codegen
+
+FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+FMI3_API_SOURCE = "fmi3_api.c"
+FMI2_API_SOURCE = "fmi2_api.c"
+
+ROOT_ATTRIBUTES = ["modelName", "description", "author", "version", "copyright", "license", "generationTool",
+                   "generationDateAndTime", "variableNamingConvention"]
+# FMI 2.0 interface attribute -> FMI 3.0 name (None: no FMI 3.0 counterpart, dropped on purpose)
+COMMON_FLAGS = {
+    "modelIdentifier": "modelIdentifier",
+    "needsExecutionTool": "needsExecutionTool",
+    "canBeInstantiatedOnlyOncePerProcess": "canBeInstantiatedOnlyOncePerProcess",
+    "canGetAndSetFMUstate": "canGetAndSetFMUState",
+    "canSerializeFMUstate": "canSerializeFMUState",
+    "providesDirectionalDerivative": "providesDirectionalDerivatives",
+    "canNotUseMemoryManagementFunctions": None,  # FMI 3.0 has no memory callbacks
+}
+ME_FLAGS = {"completedIntegratorStepNotNeeded": None}  # becomes needsCompletedIntegratorStep, below
+CS_FLAGS = {
+    "canHandleVariableCommunicationStepSize": "canHandleVariableCommunicationStepSize",
+    "maxOutputDerivativeOrder": "maxOutputDerivativeOrder",
+    "canInterpolateInputs": None,        # FMI 3.0 has no input derivatives
+    "canRunAsynchronuously": None,       # nor asynchronous steps
+}
+VARIABLE_ATTRIBUTES = ["name", "valueReference", "description", "causality", "variability",
+                       "canHandleMultipleSetPerTimeInstant", "initial"]
+TYPE_ATTRIBUTES = ["quantity", "unit", "displayUnit", "relativeQuantity", "unbounded", "min", "max", "nominal",
+                   "start", "derivative", "reinit"]
+
+
+class ModelDescriptionError(codegen.ModelDescriptionError):
+    """The FMI 2.0 XML has something this translation does not handle."""
+
+
+def value_references(model: codegen.Model) -> dict[str, int]:
+    """FMI 3.0 value reference by variable name (see the module docstring), `time` included."""
+    table = sorted(model.variables, key=lambda v: (codegen.TYPES.index(v.type), v.vr))
+    refs = {v.name: k for k, v in enumerate(table)}
+    refs["time"] = len(table)
+    return refs
+
+
+def api_sources(fmi2_sources: list[str]) -> list[str]:
+    """The source files of the FMI 3.0 build: those of FMI 2.0 with the FMI layer exchanged."""
+    if FMI2_API_SOURCE not in fmi2_sources:
+        raise ModelDescriptionError(f"the FMI 2.0 source files do not list {FMI2_API_SOURCE}")
+    return [FMI3_API_SOURCE if name == FMI2_API_SOURCE else name for name in fmi2_sources]
+
+
+def _check_known(element: ET.Element, known, where: str) -> None:
+    unknown = sorted(set(element.attrib) - set(known))
+    if unknown:
+        raise ModelDescriptionError(f"{where}: attributes {unknown} have no FMI 3.0 translation here")
+
+
+def _interface(element: ET.Element, flags: dict, tag: str) -> ET.Element:
+    _check_known(element, [*flags, "modelIdentifier"], tag)
+    out = ET.Element(tag)
+    for name, value in element.attrib.items():
+        if flags.get(name):
+            out.set(flags[name], value)
+    if "providesDirectionalDerivatives" in out.attrib:
+        out.set("providesAdjointDerivatives", out.get("providesDirectionalDerivatives"))
+    return out
+
+
+def _variable(sv: ET.Element, refs: dict[str, int], by_index: list[str]) -> ET.Element:
+    _check_known(sv, VARIABLE_ATTRIBUTES, f"variable {sv.get('name')}")
+    typed = [child for child in sv if child.tag in FMI3_TYPE]
+    if len(typed) != 1 or len(sv) != 1:
+        raise ModelDescriptionError(f"variable {sv.get('name')}: only one Real, Integer or Boolean element is "
+                                    "translated (no String, Enumeration, annotations)")
+    kind = typed[0]
+    _check_known(kind, TYPE_ATTRIBUTES, f"variable {sv.get('name')}")
+    out = ET.Element(FMI3_TYPE[kind.tag])
+    for name in VARIABLE_ATTRIBUTES:
+        if name in sv.attrib:
+            out.set(name, str(refs[sv.get("name")]) if name == "valueReference" else sv.get(name))
+    for name in TYPE_ATTRIBUTES:
+        if name in kind.attrib:
+            value = kind.get(name)
+            if name == "derivative":
+                value = str(refs[by_index[int(value) - 1]])
+            out.set(name, value)
+    return out
+
+
+def _unknowns(parent: ET.Element | None, tag: str, refs: dict[str, int], by_index: list[str]) -> list[ET.Element]:
+    elements = []
+    for unknown in [] if parent is None else parent.findall("Unknown"):
+        _check_known(unknown, ["index", "dependencies", "dependenciesKind"], f"ModelStructure {tag}")
+        out = ET.Element(tag, valueReference=str(refs[by_index[int(unknown.get("index")) - 1]]))
+        if unknown.get("dependencies") is not None:
+            out.set("dependencies", " ".join(str(refs[by_index[int(i) - 1]])
+                                             for i in unknown.get("dependencies").split()))
+        if unknown.get("dependenciesKind") is not None:
+            # FMI 2.0 "dependent", "constant", "fixed", "tunable", "discrete" keep their meaning
+            out.set("dependenciesKind", unknown.get("dependenciesKind"))
+        elements.append(out)
+    return elements
+
+
+def model_description(fmi2_xml: Path) -> str:
+    """The FMI 3.0 modelDescription.xml (text) of the model whose FMI 2.0 XML is fmi2_xml."""
+    model = codegen.parse(fmi2_xml)
+    root2 = ET.parse(fmi2_xml).getroot()
+    if root2.find("TypeDefinitions") is not None:
+        raise ModelDescriptionError(f"{fmi2_xml}: TypeDefinitions are not translated")
+    refs = value_references(model)
+    variables2 = root2.find("ModelVariables").findall("ScalarVariable")
+    by_index = [sv.get("name") for sv in variables2]
+
+    root = ET.Element("fmiModelDescription", fmiVersion="3.0")
+    root.set("modelName", root2.get("modelName"))
+    root.set("instantiationToken", root2.get("guid"))
+    for name in ROOT_ATTRIBUTES[1:]:
+        if root2.get(name) is not None:
+            root.set(name, root2.get(name))
+
+    me, cs = root2.find("ModelExchange"), root2.find("CoSimulation")
+    if me is not None:
+        out = _interface(me, {**COMMON_FLAGS, **ME_FLAGS}, "ModelExchange")
+        out.set("needsCompletedIntegratorStep",
+                "false" if me.get("completedIntegratorStepNotNeeded") == "true" else "true")
+        root.append(out)
+    if cs is not None:
+        out = _interface(cs, {**COMMON_FLAGS, **CS_FLAGS}, "CoSimulation")
+        out.set("hasEventMode", "true")
+        root.append(out)
+
+    for tag in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
+        element = root2.find(tag)
+        if element is not None:
+            root.append(element)  # the same schema in FMI 2.0 and 3.0
+
+    variables = ET.SubElement(root, "ModelVariables")
+    ET.SubElement(variables, "Float64", name="time", valueReference=str(refs["time"]), causality="independent",
+                  variability="continuous", description="Simulation time")
+    for sv in variables2:
+        variables.append(_variable(sv, refs, by_index))
+
+    structure2 = root2.find("ModelStructure")
+    structure = ET.SubElement(root, "ModelStructure")
+    for tag2, tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"),
+                      ("InitialUnknowns", "InitialUnknown")):
+        structure.extend(_unknowns(structure2.find(tag2), tag, refs, by_index))
+
+    root.insert(0, ET.Comment(f" Generated from the FMI 2.0 modelDescription.xml of {model.identifier} "
+                              "by tools/fmi3_description.py. Do not edit. "))
+    ET.indent(root, space="  ")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def build_description(identifier: str, source_files: list[str], description: str | None = None) -> str:
+    """sources/buildDescription.xml: one C99 source file set, the sources folder as include path."""
+    root = ET.Element("fmiBuildDescription", fmiVersion="3.0")
+    root.append(ET.Comment(" Generated by tools/fmi3_description.py. The FMI 3.0 headers come from the importer. "))
+    config = ET.SubElement(root, "BuildConfiguration", modelIdentifier=identifier)
+    if description:
+        config.set("description", description)
+    files = ET.SubElement(config, "SourceFileSet", language="C99")
+    for name in source_files:
+        ET.SubElement(files, "SourceFile", name=name)
+    ET.SubElement(files, "IncludeDirectory", name=".")
+    ET.SubElement(config, "Library", name="m", external="true",
+                  description="the C math library, on platforms where it is separate from libc")
+    ET.indent(root, space="  ")
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

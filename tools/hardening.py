@@ -1,0 +1,329 @@
+"""Hardened builds and robustness tools of the FMUs (issue 7), called by build.py.
+
+    python build.py                     also builds build/test/fmu_driver (tests/c/fmu_driver.c)
+    python build.py --sanitize          dist/sanitize/*.fmu with ASan + UBSan (and a sanitized
+                                        build/sanitize/test/{libmechanics.so,fmu_driver}); dist/*.fmu
+                                        is left as it is
+    python build.py --sanitize=thread   the same with TSan into dist/tsan/, build/tsan/
+    python build.py fuzz --seconds N    build the libFuzzer harness tests/fuzz/fuzz_fmi2.c (clang) and
+                                        its libFuzzer-free replay build (cc), replay tests/fuzz/regressions,
+                                        then fuzz for N seconds from tests/fuzz/corpus; fails on any
+                                        crash, sanitizer report, leak or timeout
+
+The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
+binary check allows for those variants only. A process that loads them without
+being sanitized itself (python, for FMPy) must preload the runtime:
+scripts/test-sanitize.sh shows how.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+from types import ModuleType
+
+ROOT = Path(__file__).resolve().parents[1]
+DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"
+FUZZ_DIR = ROOT / "tests" / "fuzz"
+FUZZ_HARNESS = FUZZ_DIR / "fuzz_fmi2.c"
+FUZZ_REPLAY_MAIN = FUZZ_DIR / "replay_main.c"
+FUZZ_CORPUS = FUZZ_DIR / "corpus"
+FUZZ_REGRESSIONS = FUZZ_DIR / "regressions"
+
+COMMON_SANITIZE = ["-g", "-O1", "-fno-omit-frame-pointer"]
+# kind -> (folder under build/ and dist/, compiler flags, runtime libraries the binaries may need)
+VARIANTS = {
+    "address": ("sanitize", ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", *COMMON_SANITIZE],
+                ["libasan.so", "libubsan.so"]),
+    "thread": ("tsan", ["-fsanitize=thread", *COMMON_SANITIZE], ["libtsan.so"]),
+}
+FUZZ_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-g", "-O1", "-fno-omit-frame-pointer",
+              "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+              "-Wl,--wrap=CVodeSetMaxNumSteps"]  # the harness lowers CVODE's step limit (fuzz_fmi2.c)
+FUZZ_TIMEOUT_SECONDS = 20      # one input; the FMU bounds each doStep by CVODE's maximum step count
+FUZZ_MAX_LEN = 1024
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("target", nargs="?", choices=["fmu", "fuzz"], default="fmu",
+                        help="fmu (default): the FMUs; fuzz: build and run the libFuzzer harness")
+    parser.add_argument("--sanitize", nargs="?", const="address", choices=sorted(VARIANTS),
+                        help="build sanitized FMUs into dist/sanitize/ (address: ASan+UBSan, the default) "
+                             "or dist/tsan/ (thread)")
+    parser.add_argument("--seconds", type=int, default=60, help="fuzz: how long to fuzz (0: build and replay only)")
+
+
+def requested(args: argparse.Namespace) -> bool:
+    return args.target == "fuzz" or args.sanitize is not None
+
+
+def main(args: argparse.Namespace, build: ModuleType, cc: str, fmi_include: Path) -> int:
+    if args.target == "fuzz":
+        return fuzz(build, cc, args.seconds)
+    build_variant(build, args.sanitize, cc, fmi_include)
+    return 0
+
+
+def variant_dirs(kind: str = "address") -> tuple[Path, Path]:
+    """(build folder, dist folder) of a sanitized variant."""
+    folder = VARIANTS[kind][0]
+    return ROOT / "build" / folder, ROOT / "dist" / folder
+
+
+def runtime_sonames(cc: str, libraries: list[str]) -> set[str]:
+    """The sonames (libasan.so.8, ...) of the compiler's sanitizer runtimes."""
+    names = set()
+    for lib in libraries:
+        path = subprocess.run([cc, f"-print-file-name={lib}"], capture_output=True, text=True).stdout.strip()
+        dynamic = subprocess.run(["readelf", "-d", path], capture_output=True, text=True).stdout
+        match = re.search(r"\(SONAME\)\s+Library soname: \[([^\]]+)\]", dynamic)
+        if not match:
+            raise RuntimeError(f"{cc} has no sanitizer runtime {lib} (Debian: it comes with gcc, "
+                               "package libasan8 / libubsan1 / libtsan2)")
+        names.add(match.group(1))
+    return names
+
+
+def sanitize_cflags(build: ModuleType, kind: str) -> list[str]:
+    return [f for f in build.CFLAGS if not f.startswith("-O")] + VARIANTS[kind][1]
+
+
+def build_variant(build: ModuleType, kind: str, cc: str, fmi_include: Path) -> Path:
+    """The FMUs, the test library and the driver, all compiled with the sanitizers of `kind`."""
+    build_root, dist = variant_dirs(kind)
+    cflags = sanitize_cflags(build, kind)
+    try:
+        allowed = build.ALLOWED_RUNTIME_LIBS | runtime_sonames(cc, VARIANTS[kind][2])
+    except RuntimeError as e:
+        raise build.BuildError(str(e))
+    build.say(f"sanitized build ({kind}): {' '.join(VARIANTS[kind][1])}")
+    for model in build.MODELS:
+        parsed, binary, sources, gen_dir = build.compile_model(model, cc, fmi_include, build_root=build_root,
+                                                               cflags=cflags, allowed_libs=allowed)
+        build.write_fmu(model, parsed, binary, sources, gen_dir, dist=dist)
+    if hasattr(build, "portability"):
+        # the FMI 3.0 FMUs (linux64) into dist/<variant>/fmi3/, through tools/portability.py with
+        # this variant's folders, flags and allowed runtimes
+        variant = _Variant(build, BUILD=build_root, DIST=dist, CFLAGS=cflags,
+                           check_binary=lambda binary, api="fmi2": build.check_binary(binary, allowed, api=api))
+        for model in build.MODELS:
+            parsed = build.codegen.parse(model.xml)
+            build.portability.write_fmi3(variant, model, parsed, build_root / model.identifier / "gen", cc,
+                                         fmi_include, [build.portability.LINUX64])
+    if hasattr(build, "loop_ssp"):
+        build.say(f"closed loop: packaged {build.loop_ssp.build_ssp(dist).relative_to(ROOT)}")
+    build.build_test_library(cc, out_dir=build_root / "test", cflags=cflags)
+    build_driver(build, cc, fmi_include, extra=VARIANTS[kind][1], build_root=build_root)
+    return dist
+
+
+class _Variant:
+    """build.py as a module, with some of its settings replaced (for tools that read them)."""
+
+    def __init__(self, build: ModuleType, **overrides):
+        self._build = build
+        self.__dict__.update(overrides)
+
+    def __getattr__(self, name: str):
+        return getattr(self._build, name)
+
+
+def build_driver(build: ModuleType, cc: str, fmi_include: Path, out: Path | None = None,
+                 extra: list[str] = (), build_root: Path | None = None) -> Path:
+    """tests/c/fmu_driver.c, the C test driver that dlopen()s CartPole.so. It takes the value
+    references from the CartPole tables generated under build_root and the GUID from the XML."""
+    build_root = build_root or build.BUILD
+    out = out or build_root / "test" / "fmu_driver"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    model = next(m for m in build.MODELS if m.identifier == "CartPole")
+    gen_dir = build_root / model.identifier / "gen"
+    if not (gen_dir / "model_variables.h").exists():
+        build.codegen.generate(model.xml, gen_dir)
+    guid = build.codegen.parse(model.xml).guid
+    flags = [f for f in build.CFLAGS if f not in ("-fPIC", "-fvisibility=hidden")]
+    if extra:
+        flags = [f for f in flags if not f.startswith("-O")]
+    build.run([cc, *flags, *extra, f"-I{fmi_include}", f"-I{gen_dir}", f'-DCARTPOLE_GUID="{guid}"',
+               str(DRIVER_SOURCE), "-o", str(out), "-ldl", "-lpthread", "-lm"])
+    build.say(f"test driver: {out.relative_to(ROOT)}")
+    return out
+
+
+# ---- fuzzing ----
+
+def _cartpole_sources(build: ModuleType, gen_root: Path) -> tuple[list[Path], list[str], list[Path]]:
+    """CartPole's C sources (with freshly generated tables), include flags, SUNDIALS archives."""
+    model = next(m for m in build.MODELS if m.identifier == "CartPole")
+    gen_dir = gen_root / "gen"
+    parsed = build.codegen.generate(model.xml, gen_dir)
+    sources = build.model_sources(model, parsed, gen_dir)
+    # what the shipped binary compiles: CVODE in place of the portable integrator the XML lists
+    if hasattr(build, "portability"):
+        sources = build.portability.binary_sources(sources, model.needs_cvode)
+    sundials_include, archives = build.sundials()
+    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers()]]
+    if sundials_include != Path("/usr/include"):
+        includes.append(f"-I{sundials_include}")
+    return sources, includes, archives
+
+
+def clang() -> str | None:
+    for name in (os.environ.get("FUZZ_CC"), "clang", "clang-16", "clang-15", "clang-14"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def build_fuzzer(build: ModuleType) -> Path:
+    """build/fuzz/fuzz_fmi2: libFuzzer + ASan + UBSan, the CartPole sources linked in."""
+    cc = clang()
+    if cc is None:
+        raise build.BuildError("clang not found: the fuzzer needs it (Debian: apt-get install clang "
+                               "libclang-rt-14-dev; scripts/test-sanitize.sh installs them)")
+    work = ROOT / "build" / "fuzz"
+    sources, includes, archives = _cartpole_sources(build, work)
+    out = work / "fuzz_fmi2"
+    build.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *includes, str(FUZZ_HARNESS), *map(str, sources),
+               *map(str, archives), "-o", str(out), "-lm"])
+    build.say(f"fuzzer: {out.relative_to(ROOT)} ({cc})")
+    return out
+
+
+def build_replay(build: ModuleType, cc: str) -> Path:
+    """build/fuzz/fuzz_fmi2_replay: the harness without libFuzzer (a plain main that runs
+    the given inputs once), ASan + UBSan, with the system compiler: replays need no clang."""
+    work = ROOT / "build" / "fuzz"
+    sources, includes, archives = _cartpole_sources(build, work)
+    out = work / "fuzz_fmi2_replay"
+    build.run([cc, *FUZZ_FLAGS, *includes, str(FUZZ_HARNESS), str(FUZZ_REPLAY_MAIN), *map(str, sources),
+               *map(str, archives), "-o", str(out), "-lm"])
+    build.say(f"fuzz replay: {out.relative_to(ROOT)} ({cc})")
+    return out
+
+
+def sanitizer_env(base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for running sanitized executables: reports are fatal and symbolized."""
+    env = dict(os.environ if base is None else base)
+    env.pop("LD_PRELOAD", None)
+    env["ASAN_OPTIONS"] = "abort_on_error=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1"
+    env["UBSAN_OPTIONS"] = "halt_on_error=1:abort_on_error=1:print_stacktrace=1"
+    return env
+
+
+def python_sanitizer_env(cc: str = "cc", reports: Path | None = None,
+                         base: dict[str, str] | None = None) -> dict[str, str]:
+    """Environment for a python process that loads sanitized FMUs (FMPy, ctypes): the ASan
+    runtime preloaded (and libstdc++, whose exceptions ASan must intercept from the start:
+    libcosimpy throws), leak detection off (CPython keeps memory until exit by design),
+    every report fatal (abort), and ASan's written to files under `reports` so that reports
+    of child processes are seen too (gcc's libubsan ignores log_path: its reports go to
+    stderr, and the abort fails the process). SEGV is left to the default handler: tests
+    that provoke one on purpose (guard pages) keep working, and an unexpected one still
+    kills the process."""
+    env = dict(os.environ if base is None else base)
+    runtimes = [subprocess.run([cc, f"-print-file-name={lib}"], capture_output=True, text=True).stdout.strip()
+                for lib in ("libasan.so", "libstdc++.so")]
+    env["LD_PRELOAD"] = " ".join(runtimes)
+    log = f":log_path={reports / 'asan'}" if reports else ""
+    env["ASAN_OPTIONS"] = f"detect_leaks=0:abort_on_error=1:handle_segv=0{log}"
+    log = f":log_path={reports / 'ubsan'}" if reports else ""
+    env["UBSAN_OPTIONS"] = f"halt_on_error=1:abort_on_error=1:print_stacktrace=1{log}"
+    return env
+
+
+def run_sanitized(command: list[str], reports: Path) -> int:
+    """Run command (the pytest suite) under python_sanitizer_env; fail when it fails or
+    when any process it started wrote a sanitizer report."""
+    shutil.rmtree(reports, ignore_errors=True)
+    reports.mkdir(parents=True)
+    cc = os.environ.get("CC", "cc")
+    env = python_sanitizer_env(cc, reports)
+    print(f"[sanitize] LD_PRELOAD={env['LD_PRELOAD']}\n[sanitize] ASAN_OPTIONS={env['ASAN_OPTIONS']}\n"
+          f"[sanitize] UBSAN_OPTIONS={env['UBSAN_OPTIONS']}", flush=True)
+    code = subprocess.run(command, env=env).returncode
+    found = sorted(reports.iterdir())
+    for report in found:
+        print(f"[sanitize] report {report}:\n{report.read_text(errors='replace')}")
+    if found:
+        print(f"[sanitize] error: {len(found)} sanitizer report(s)")
+        return code or 1
+    if code != 0:
+        print(f"[sanitize] error: exit code {code}{' (killed by signal %d)' % -code if code < 0 else ''}")
+    return code
+
+
+def replay(binary: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
+    return subprocess.run([str(binary), *map(str, inputs)], capture_output=True, text=True,
+                          env=sanitizer_env(), timeout=600)
+
+
+def fuzz(build: ModuleType, cc: str, seconds: int) -> int:
+    replay_binary = build_replay(build, cc)
+    result = replay(replay_binary, [FUZZ_CORPUS, FUZZ_REGRESSIONS])
+    print(result.stdout + result.stderr, end="")
+    if result.returncode != 0:
+        raise build.BuildError("the seed corpus or a regression input fails (see above)")
+    if seconds <= 0:
+        return 0
+    binary = build_fuzzer(build)
+    work = ROOT / "build" / "fuzz"
+    corpus, artifacts = work / "corpus", work / "artifacts"
+    corpus.mkdir(parents=True, exist_ok=True)
+    artifacts.mkdir(parents=True, exist_ok=True)
+    cmd = [str(binary), f"-max_total_time={seconds}", f"-timeout={FUZZ_TIMEOUT_SECONDS}",
+           f"-max_len={FUZZ_MAX_LEN}", "-rss_limit_mb=2048", "-print_final_stats=1",
+           f"-artifact_prefix={artifacts}/", str(corpus), str(FUZZ_CORPUS)]
+    build.say(f"fuzzing for {seconds} s: {' '.join(cmd)}")
+    env = sanitizer_env()
+    start = time.monotonic()
+    process = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    elapsed = time.monotonic() - start
+    log = process.stdout + process.stderr
+    (work / "fuzz.log").write_text(log)
+    stats = summarize(log)
+    build.say(f"fuzz: {elapsed:.0f} s, {stats}")
+    if process.returncode != 0:
+        print(log[-6000:])
+        crashes = sorted(artifacts.iterdir())
+        raise build.BuildError(
+            f"the fuzzer failed (exit code {process.returncode}); inputs: "
+            f"{', '.join(str(p.relative_to(ROOT)) for p in crashes) or 'none'}. Reproduce with "
+            f"build/fuzz/fuzz_fmi2_replay <input>, fix, then add the input to tests/fuzz/regressions/")
+    return 0
+
+
+def summarize(log: str) -> str:
+    """The figures libFuzzer prints: executions, rate, coverage, features, corpus."""
+    last = [line for line in log.splitlines() if re.match(r"#\d+\s", line)]
+    cov = re.findall(r"cov: (\d+)", log)
+    ft = re.findall(r"ft: (\d+)", log)
+    runs = re.search(r"stat::number_of_executed_units: (\d+)", log)
+    rate = re.search(r"stat::average_exec_per_sec:\s+(\d+)", log)
+    corpus = re.findall(r"corp: (\d+)/", log)
+    parts = []
+    if runs:
+        parts.append(f"{runs.group(1)} executions")
+    if rate:
+        parts.append(f"{rate.group(1)} exec/s")
+    if cov:
+        parts.append(f"cov: {cov[-1]}")
+    if ft:
+        parts.append(f"ft: {ft[-1]}")
+    if corpus:
+        parts.append(f"corpus: {corpus[-1]} inputs")
+    return ", ".join(parts) or (last[-1] if last else "no statistics")
+
+
+if __name__ == "__main__":
+    # python tools/hardening.py run-sanitized REPORTS_DIR -- COMMAND...: see run_sanitized
+    import sys
+
+    if len(sys.argv) >= 4 and sys.argv[1] == "run-sanitized" and sys.argv[3] == "--":
+        sys.exit(run_sanitized(sys.argv[4:], Path(sys.argv[2]).resolve()))
+    print("usage: python tools/hardening.py run-sanitized REPORTS_DIR -- COMMAND...", file=sys.stderr)
+    sys.exit(2)

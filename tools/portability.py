@@ -1,0 +1,213 @@
+"""Any FMI tool, any platform: the FMI 3.0 FMUs and the Windows binaries beside build.py's
+FMI 2.0 Linux build, one hook per model.
+
+    python build.py                    linux64, and win64 when x86_64-w64-mingw32-gcc is installed
+    python build.py --platform win64   linux64 and win64 (an error when the cross toolchain is missing)
+    python build.py --platform linux64 linux64 only
+
+For every model of build.MODELS this adds
+
+- to ``dist/<id>.fmu`` (FMI 2.0): ``binaries/win64/<id>.dll`` (with win64);
+- ``dist/fmi3/<id>.fmu`` (FMI 3.0): ``modelDescription.xml`` generated from the FMI 2.0 one
+  (tools/fmi3_description.py), ``binaries/x86_64-linux/<id>.so``, ``binaries/x86_64-windows/<id>.dll``
+  (with win64), ``sources/`` with ``buildDescription.xml``, ``documentation/``. The same sources as
+  FMI 2.0, with fmu_src/fmi3/fmi3_api.c in place of fmu_src/fmi2/fmi2_api.c.
+
+The integrator, one rule: the model descriptions list what a source build compiles, and for
+Co-Simulation with continuous states that is ``ode_portable.c`` (Dormand-Prince 5(4), no
+dependency), since CVODE cannot travel as source. The binaries this project ships are compiled
+with ``ode_cvode.c`` (SUNDIALS CVODE, linked statically) in its place: ``binary_sources`` makes
+that one substitution, for every platform. So the XML that is packaged is the XML of the
+repository, byte for byte, and ``sources/`` builds as it is (tests/test_source_build.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+import cross
+import docgen
+import fmi3_description
+
+PORTABLE_INTEGRATOR = "ode_portable.c"
+CVODE_INTEGRATOR = "ode_cvode.c"
+# mingw-w64's C99 stdio (%zu and friends on msvcrt), linked statically from libmingwex
+WIN_CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1"]
+
+
+@dataclass(frozen=True)
+class Platform:
+    name: str          # as given to --platform, and FMI 2.0's binaries folder
+    fmi3_folder: str   # FMI 3.0's binaries folder
+    suffix: str
+
+
+LINUX64 = Platform("linux64", "x86_64-linux", ".so")
+WIN64 = Platform("win64", "x86_64-windows", ".dll")
+
+
+class PortabilityError(RuntimeError):
+    pass
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--platform", choices=["auto", "linux64", "win64"], default="auto",
+                        help="linux64: Linux binaries only; win64: Linux and Windows (cross-compiled with "
+                             "mingw-w64, scripts/setup-cross.sh installs it); auto (default): win64 too when "
+                             "the cross compiler is installed")
+
+
+def platforms(args) -> list[Platform]:
+    if args.platform == "win64":
+        if cross.compiler() is None:
+            raise PortabilityError("--platform win64: x86_64-w64-mingw32-gcc not found; run "
+                                   "scripts/setup-cross.sh (Debian: apt-get install gcc-mingw-w64-x86-64)")
+        return [LINUX64, WIN64]
+    if args.platform == "auto" and cross.compiler() is not None:
+        return [LINUX64, WIN64]
+    return [LINUX64]
+
+
+def binary_sources(sources: list[Path], needs_cvode: bool) -> list[Path]:
+    """The sources a shipped binary is compiled from: the listed ones, with CVODE in place of
+    the portable integrator when the model needs one."""
+    if not needs_cvode:
+        return list(sources)
+    return [p.with_name(CVODE_INTEGRATOR) if p.name == PORTABLE_INTEGRATOR else p for p in sources]
+
+
+def fmi3_model(build: ModuleType, model):
+    """The model's build with fmu_src/fmi3 in place of fmu_src/fmi2."""
+    dirs = [build.SRC / "fmi3" if d == build.SRC / "fmi2" else d for d in model.source_dirs]
+    return dataclasses.replace(model, source_dirs=dirs)
+
+
+def resolve(model, names: list[str], gen_dir: Path) -> list[Path]:
+    paths = []
+    for name in names:
+        candidates = [d / name for d in [gen_dir, *model.source_dirs] if (d / name).exists()]
+        if len(candidates) != 1:
+            raise PortabilityError(f"{model.identifier}: source file {name} found {len(candidates)} times")
+        paths.append(candidates[0])
+    return paths
+
+
+def compile_binary(build: ModuleType, model, sources: list[Path], gen_dir: Path, fmi_include: Path,
+                   platform: Platform, out: Path, cc: str) -> Path:
+    """One shared library of the model for the platform, from the given (listed) sources."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    compiled = binary_sources(sources, model.needs_cvode)
+    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, fmi_include]]
+    if platform is LINUX64:
+        link = ["-lm"]
+        if model.needs_cvode:
+            sundials_include, archives = build.sundials()
+            if sundials_include != Path("/usr/include"):
+                includes.append(f"-I{sundials_include}")
+            link = ["-Wl,--exclude-libs,ALL", *map(str, archives), "-lm"]
+        build.run([cc, *build.CFLAGS, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o",
+                   str(out), *link])
+        return out
+    gcc = cross.compiler()
+    if gcc is None:
+        raise PortabilityError("x86_64-w64-mingw32-gcc not found: run scripts/setup-cross.sh")
+    # no PE timestamp, a fixed image base, no symbols: builds stay byte-identical wherever the tree is
+    link = ["-static-libgcc", "-Wl,--no-insert-timestamp,--disable-auto-image-base", "-s"]
+    if model.needs_cvode:
+        sundials_include, archives = cross.sundials_win64()
+        includes.append(f"-I{sundials_include}")
+        link += map(str, archives)
+    link.append("-lm")
+    build.run([gcc, *WIN_CFLAGS, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o", str(out),
+               *link])
+    return out
+
+
+# the FMI 2.0 names that the models' documentation templates use, and their FMI 3.0 counterparts
+FMI3_NAMES = {"fmi2DoStep": "fmi3DoStep", "fmi2SetupExperiment": "fmi3EnterInitializationMode",
+              "fmi2ExitInitializationMode": "fmi3ExitInitializationMode", "fmi2Error": "fmi3Error",
+              "fmi2Reset": "fmi3Reset", "FMI 2.0": "FMI 3.0"}
+
+
+def fmi3_documentation(model, parsed) -> str:
+    """The model's documentation page, its prose with the API names of FMI 3.0 (the variable
+    table, generated from the XML, stays as it is)."""
+    def rename(text: str) -> str:
+        for fmi2, fmi3 in FMI3_NAMES.items():
+            text = text.replace(fmi2, fmi3)
+        return text
+    table = docgen.variable_table(parsed, model.xml)
+    head, tail = docgen.render(model.doc_template, parsed, model.xml).split(table, 1)
+    return rename(head) + table + rename(tail)
+
+
+def write_zip(path: Path, entries: list[tuple[str, bytes]]) -> None:
+    """A reproducible archive: fixed dates and modes, the given order."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries:
+            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, data)
+    tmp.replace(path)
+
+
+def _check(build: ModuleType, binary: Path, platform: Platform, api: str) -> None:
+    if platform is LINUX64:
+        build.check_binary(binary, api=api)
+    else:
+        cross.check_dll(binary, api)
+
+
+def build_model(build: ModuleType, model, parsed, sources: list[Path], gen_dir: Path, cc: str, fmi_include: Path,
+                args) -> list[tuple[str, bytes]]:
+    """Windows binary of the FMI 2.0 FMU (returned as archive entries for build.write_fmu) and the
+    whole FMI 3.0 FMU of the model (written to dist/fmi3/)."""
+    targets = platforms(args)
+    extra = []
+    for platform in targets:
+        if platform is LINUX64:
+            continue  # build.compile_model made it
+        dll = build.BUILD / model.identifier / "binaries" / platform.name / f"{model.identifier}{platform.suffix}"
+        compile_binary(build, model, sources, gen_dir, fmi_include, platform, dll, cc)
+        _check(build, dll, platform, "fmi2")
+        build.say(f"{model.identifier}: compiled {dll.relative_to(build.ROOT)}")
+        extra.append((f"binaries/{platform.name}/{dll.name}", dll.read_bytes()))
+    write_fmi3(build, model, parsed, gen_dir, cc, fmi_include, targets)
+    return extra
+
+
+def write_fmi3(build: ModuleType, model, parsed, gen_dir: Path, cc: str, fmi_include: Path,
+               targets: list[Platform]) -> Path:
+    model3 = fmi3_model(build, model)
+    work = build.BUILD / "fmi3" / model.identifier
+    names = fmi3_description.api_sources(parsed.source_files)
+    sources = resolve(model3, names, gen_dir)
+    xml = fmi3_description.model_description(model.xml)
+    (work).mkdir(parents=True, exist_ok=True)
+    (work / "modelDescription.xml").write_text(xml)
+    entries: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode())]
+    for platform in targets:
+        binary = work / "binaries" / platform.fmi3_folder / f"{model.identifier}{platform.suffix}"
+        compile_binary(build, model3, sources, gen_dir, fmi_include, platform, binary, cc)
+        _check(build, binary, platform, "fmi3")
+        entries.append((f"binaries/{platform.fmi3_folder}/{binary.name}", binary.read_bytes()))
+    description = ("the Co-Simulation integrator of this source build is ode_portable.c (Dormand-Prince 5(4)); "
+                   "the binaries of the FMU use SUNDIALS CVODE" if model.needs_cvode else None)
+    entries.append(("sources/buildDescription.xml",
+                    fmi3_description.build_description(model.identifier, names, description).encode()))
+    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *build.headers_of(model3, gen_dir)]]
+    entries.append(("documentation/index.html", fmi3_documentation(model, parsed).encode()))
+    if model.needs_cvode:
+        entries += [(f"documentation/licenses/{name}", text) for name, text in docgen.sundials_license()]
+    fmu = build.DIST / "fmi3" / f"{model.identifier}.fmu"
+    write_zip(fmu, entries)
+    build.say(f"{model.identifier}: packaged {fmu.relative_to(build.ROOT)} (FMI 3.0, "
+              f"{', '.join(p.fmi3_folder for p in targets)}, {len(entries)} files, {fmu.stat().st_size} bytes)")
+    return fmu
