@@ -44,6 +44,8 @@ OUT = ROOT / "build" / "bench"
 README = ROOT / "README.md"
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
 CALLGRIND_CALLS = 10000          # chained calls counted per variant (a 10 s swing at 1 ms)
+# instructions per derivative call of generic rigid-body libraries on this system, as quoted in the issue
+PEERS = [("Pinocchio: bias + CRBA + Cholesky", 3100), ("MuJoCo `mj_forward`", 9500)]
 VARIANTS = {                     # bench --calls VARIANT: the functions callgrind counts
     "closed_form": ["cf_forward_dynamics"],
     "newton_euler": ["sc_forward_dynamics"],
@@ -348,6 +350,10 @@ def markdown(r: dict) -> str:
         ins = c.get("instructions_per_call")
         lines.append(f"| {label} | {ns[key]:.0f} | {_f(ins, '.0f')} | {_f(c.get('sincos_per_call'), '.0f')} | "
                      f"{_f(ins / base_i if ins and base_i else None, '.2f')} |")
+    # peers: figures quoted by the project's issue for this 2-joint system, not measured here
+    for label, ins in PEERS:
+        lines.append(f"| {label} (quoted, not measured here) | | ~{ins} | | "
+                     f"{_f(ins / base_i if base_i else None, '.1f')} |")
     lines.append("")
 
     # co-simulation
