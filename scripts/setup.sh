@@ -34,4 +34,7 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
     .venv/bin/python -m pip install -q -r requirements.txt
     echo "$want" > "$stamp"
 fi
+# Windows: mingw-w64 (win64 DLLs, CVODE cross build), cmake, dpkg-dev, wine (tests/test_windows.py)
+bash scripts/setup-cross.sh
+
 echo "[setup] ready: $(.venv/bin/python --version), $(cc --version | head -1)"

@@ -23,6 +23,9 @@ TEST_LIBRARY = ROOT / "build" / (DIST.name if SANITIZED else "") / "test" / "lib
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+# builds of copies of the tree (test_interface's rebuild) reuse this tree's SUNDIALS cross build
+os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
+
 
 def _ensure_built() -> None:
     if not FMU.exists() or not TEST_LIBRARY.exists():

@@ -26,9 +26,6 @@ from conftest import DIST, ROOT
 sys.path.insert(0, str(ROOT / "tools"))
 import cross  # noqa: E402  (tools/cross.py: the DLL checks)
 
-# builds of copies of the tree (test_interface's rebuild) reuse this tree's SUNDIALS cross build
-os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
-
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"
 CASES = [("fmi2", "CartPole"), ("fmi3", "CartPole"), ("fmi2", "CartPoleController"), ("fmi3", "CartPoleController")]
