@@ -1,5 +1,5 @@
 # Convenience targets; the scripts do the work (and install what is missing).
-.PHONY: run test build bench clean
+.PHONY: run test build bench clean test-sanitize fuzz
 
 run:
 	bash scripts/run.sh
@@ -18,3 +18,10 @@ bench:
 
 clean:
 	rm -rf build dist out
+
+test-sanitize:
+	bash scripts/test-sanitize.sh
+
+fuzz:
+	bash scripts/setup.sh
+	.venv/bin/python build.py fuzz --seconds 60

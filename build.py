@@ -5,6 +5,9 @@
     python build.py --clean    remove build/ and dist/ first
     python build.py bench      benchmarks (tools/bench.py; --json, --update-readme)
     python build.py --platform win64   also the Windows binaries (mingw-w64; tools/portability.py)
+    python build.py --sanitize         ASan + UBSan FMUs into dist/sanitize/ (--sanitize=thread: TSan,
+                                       dist/tsan/); dist/*.fmu untouched (tools/hardening.py)
+    python build.py fuzz --seconds N   build and run the libFuzzer harness tests/fuzz/ (tools/hardening.py)
 
 Each model is compiled from the source files its modelDescription.xml lists
 (<SourceFiles>), against C tables that tools/codegen.py generates from the same

@@ -15,7 +15,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Byte, fmi3Float64, fmi3FMUState, fmi3LogMessageCallback
 
-from conftest import DIST, _ensure_built
+from conftest import DIST, ROOT, _ensure_built
 
 FMI3_DIST = DIST / "fmi3"
 FMI3_OK, FMI3_WARNING, FMI3_DISCARD, FMI3_ERROR = 0, 1, 2, 3
@@ -48,7 +48,7 @@ def fmi3_path(identifier: str = "CartPole") -> Path:
     if not path.exists():  # dist/ predates the FMI 3.0 build
         import subprocess
         import sys
-        subprocess.run([sys.executable, str(DIST.parent / "build.py")], check=True)
+        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
     return path
 
 

@@ -9,6 +9,7 @@
                                         its libFuzzer-free replay build (cc), replay tests/fuzz/regressions,
                                         then fuzz for N seconds from tests/fuzz/corpus; fails on any
                                         crash, sanitizer report, leak or timeout
+    ... fuzz --integrator portable      the same with the portable integrator of source builds
 
 The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
 binary check allows for those variants only. A process that loads them without
@@ -43,8 +44,7 @@ VARIANTS = {
     "thread": ("tsan", ["-fsanitize=thread", *COMMON_SANITIZE], ["libtsan.so"]),
 }
 FUZZ_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-g", "-O1", "-fno-omit-frame-pointer",
-              "-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-              "-Wl,--wrap=CVodeSetMaxNumSteps"]  # the harness lowers CVODE's step limit (fuzz_fmi2.c)
+              "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
 FUZZ_TIMEOUT_SECONDS = 20      # one input; the FMU bounds each doStep by CVODE's maximum step count
 FUZZ_MAX_LEN = 1024
 
@@ -56,6 +56,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="build sanitized FMUs into dist/sanitize/ (address: ASan+UBSan, the default) "
                              "or dist/tsan/ (thread)")
     parser.add_argument("--seconds", type=int, default=60, help="fuzz: how long to fuzz (0: build and replay only)")
+    parser.add_argument("--integrator", choices=INTEGRATORS, default="cvode",
+                        help="fuzz: the integrator linked in (cvode: as the binaries; portable: as source builds)")
 
 
 def requested(args: argparse.Namespace) -> bool:
@@ -64,7 +66,7 @@ def requested(args: argparse.Namespace) -> bool:
 
 def main(args: argparse.Namespace, build: ModuleType, cc: str, fmi_include: Path) -> int:
     if args.target == "fuzz":
-        return fuzz(build, cc, args.seconds)
+        return fuzz(build, cc, args.seconds, args.integrator)
     build_variant(build, args.sanitize, cc, fmi_include)
     return 0
 
@@ -156,20 +158,33 @@ def build_driver(build: ModuleType, cc: str, fmi_include: Path, out: Path | None
 
 # ---- fuzzing ----
 
-def _cartpole_sources(build: ModuleType, gen_root: Path) -> tuple[list[Path], list[str], list[Path]]:
-    """CartPole's C sources (with freshly generated tables), include flags, SUNDIALS archives."""
+# the integrator the fuzzed sources use: CVODE, as in the shipped binaries, or the portable
+# one of source builds (ode_portable.c, no SUNDIALS; the harness then skips steps beyond its
+# budget, as ode_portable's own limit of internal steps cannot be lowered from outside)
+INTEGRATORS = ("cvode", "portable")
+
+
+def fuzz_dir(integrator: str = "cvode") -> Path:
+    return ROOT / "build" / ("fuzz" if integrator == "cvode" else f"fuzz-{integrator}")
+
+
+def _cartpole_sources(build: ModuleType, integrator: str) -> tuple[list[Path], list[str], list[str]]:
+    """CartPole's C sources (with freshly generated tables), compiler flags, link arguments."""
     model = next(m for m in build.MODELS if m.identifier == "CartPole")
-    gen_dir = gen_root / "gen"
+    gen_dir = fuzz_dir(integrator) / "gen"
     parsed = build.codegen.generate(model.xml, gen_dir)
     sources = build.model_sources(model, parsed, gen_dir)
+    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers()]]
+    if integrator == "portable":
+        return sources, [*includes, "-DFUZZ_PORTABLE_INTEGRATOR"], ["-lm"]
     # what the shipped binary compiles: CVODE in place of the portable integrator the XML lists
     if hasattr(build, "portability"):
         sources = build.portability.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = build.sundials()
-    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers()]]
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
-    return sources, includes, archives
+    # the harness lowers CVODE's limit of internal steps (fuzz_fmi2.c)
+    return sources, includes, ["-Wl,--wrap=CVodeSetMaxNumSteps", *map(str, archives), "-lm"]
 
 
 def clang() -> str | None:
@@ -179,30 +194,28 @@ def clang() -> str | None:
     return None
 
 
-def build_fuzzer(build: ModuleType) -> Path:
+def build_fuzzer(build: ModuleType, integrator: str = "cvode") -> Path:
     """build/fuzz/fuzz_fmi2: libFuzzer + ASan + UBSan, the CartPole sources linked in."""
     cc = clang()
     if cc is None:
         raise build.BuildError("clang not found: the fuzzer needs it (Debian: apt-get install clang "
                                "libclang-rt-14-dev; scripts/test-sanitize.sh installs them)")
-    work = ROOT / "build" / "fuzz"
-    sources, includes, archives = _cartpole_sources(build, work)
-    out = work / "fuzz_fmi2"
-    build.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *includes, str(FUZZ_HARNESS), *map(str, sources),
-               *map(str, archives), "-o", str(out), "-lm"])
-    build.say(f"fuzzer: {out.relative_to(ROOT)} ({cc})")
+    sources, flags, link = _cartpole_sources(build, integrator)
+    out = fuzz_dir(integrator) / "fuzz_fmi2"
+    build.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *flags, str(FUZZ_HARNESS), *map(str, sources), "-o", str(out),
+               *link])
+    build.say(f"fuzzer: {out.relative_to(ROOT)} ({cc}, {integrator})")
     return out
 
 
-def build_replay(build: ModuleType, cc: str) -> Path:
+def build_replay(build: ModuleType, cc: str, integrator: str = "cvode") -> Path:
     """build/fuzz/fuzz_fmi2_replay: the harness without libFuzzer (a plain main that runs
     the given inputs once), ASan + UBSan, with the system compiler: replays need no clang."""
-    work = ROOT / "build" / "fuzz"
-    sources, includes, archives = _cartpole_sources(build, work)
-    out = work / "fuzz_fmi2_replay"
-    build.run([cc, *FUZZ_FLAGS, *includes, str(FUZZ_HARNESS), str(FUZZ_REPLAY_MAIN), *map(str, sources),
-               *map(str, archives), "-o", str(out), "-lm"])
-    build.say(f"fuzz replay: {out.relative_to(ROOT)} ({cc})")
+    sources, flags, link = _cartpole_sources(build, integrator)
+    out = fuzz_dir(integrator) / "fuzz_fmi2_replay"
+    build.run([cc, *FUZZ_FLAGS, *flags, str(FUZZ_HARNESS), str(FUZZ_REPLAY_MAIN), *map(str, sources), "-o",
+               str(out), *link])
+    build.say(f"fuzz replay: {out.relative_to(ROOT)} ({cc}, {integrator})")
     return out
 
 
@@ -262,22 +275,22 @@ def replay(binary: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
                           env=sanitizer_env(), timeout=600)
 
 
-def fuzz(build: ModuleType, cc: str, seconds: int) -> int:
-    replay_binary = build_replay(build, cc)
+def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode") -> int:
+    replay_binary = build_replay(build, cc, integrator)
     result = replay(replay_binary, [FUZZ_CORPUS, FUZZ_REGRESSIONS])
     print(result.stdout + result.stderr, end="")
     if result.returncode != 0:
         raise build.BuildError("the seed corpus or a regression input fails (see above)")
     if seconds <= 0:
         return 0
-    binary = build_fuzzer(build)
-    work = ROOT / "build" / "fuzz"
+    binary = build_fuzzer(build, integrator)
+    work = fuzz_dir(integrator)
     corpus, artifacts = work / "corpus", work / "artifacts"
     corpus.mkdir(parents=True, exist_ok=True)
     artifacts.mkdir(parents=True, exist_ok=True)
     cmd = [str(binary), f"-max_total_time={seconds}", f"-timeout={FUZZ_TIMEOUT_SECONDS}",
            f"-max_len={FUZZ_MAX_LEN}", "-rss_limit_mb=2048", "-print_final_stats=1",
-           f"-artifact_prefix={artifacts}/", str(corpus), str(FUZZ_CORPUS)]
+           f"-artifact_prefix={artifacts}/", str(corpus), str(FUZZ_CORPUS), str(FUZZ_REGRESSIONS)]
     build.say(f"fuzzing for {seconds} s: {' '.join(cmd)}")
     env = sanitizer_env()
     start = time.monotonic()
@@ -293,7 +306,8 @@ def fuzz(build: ModuleType, cc: str, seconds: int) -> int:
         raise build.BuildError(
             f"the fuzzer failed (exit code {process.returncode}); inputs: "
             f"{', '.join(str(p.relative_to(ROOT)) for p in crashes) or 'none'}. Reproduce with "
-            f"build/fuzz/fuzz_fmi2_replay <input>, fix, then add the input to tests/fuzz/regressions/")
+            f"{replay_binary.relative_to(ROOT)} <input> (FUZZ_TRACE=1 prints the calls), fix, then add the "
+            f"input to tests/fuzz/regressions/")
     return 0
 
 

@@ -754,21 +754,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     BEGIN(fmi2DoStep, CS_ONLY)
     (void)noSetFMUStatePriorToCurrentCommunicationPoint;
     const double t = currentCommunicationPoint, h = communicationStepSize;
-    /* the master's time must be ours, up to rounding of its own accumulation */
-    const double slack = 1e-9 * fmax(1.0, fabs(inst->time));
-    if (!isfinite(t) || fabs(t - inst->time) > slack) {
-        fmu_log(inst, FMU_LOG_ERROR, "currentCommunicationPoint = %.17g does not match the FMU's time %.17g",
-                t, inst->time);
-        return fmi2Error;
-    }
-    if (!(h > 0.0) || !isfinite(h)) {
-        fmu_log(inst, FMU_LOG_ERROR, "communicationStepSize = %g must be finite and > 0", h);
-        return fmi2Error;
-    }
-    if (inst->stop_time_defined && t + h > inst->stop_time + slack) {
-        fmu_log(inst, FMU_LOG_ERROR, "step to t = %.17g goes past stopTime = %.17g", t + h, inst->stop_time);
-        return fmi2Error;
-    }
+    if (!fmu_step_arguments_valid(inst, t, h)) return fmi2Error;
     inst->time = t;
     if (!fmu_advance(inst, h)) return model_failed(inst);
     return fmi2OK;

@@ -1103,21 +1103,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (!earlyReturn) return null_argument(inst, "earlyReturn");
     if (!lastSuccessfulTime) return null_argument(inst, "lastSuccessfulTime");
     const double t = currentCommunicationPoint, h = communicationStepSize;
-    /* the importer's time must be ours, up to rounding of its own accumulation */
-    const double slack = 1e-9 * fmax(1.0, fabs(inst->time));
-    if (!isfinite(t) || fabs(t - inst->time) > slack) {
-        fmu_log(inst, FMU_LOG_ERROR, "currentCommunicationPoint = %.17g does not match the FMU's time %.17g",
-                t, inst->time);
-        return fmi3Error;
-    }
-    if (!(h > 0.0) || !isfinite(h)) {
-        fmu_log(inst, FMU_LOG_ERROR, "communicationStepSize = %g must be finite and > 0", h);
-        return fmi3Error;
-    }
-    if (inst->stop_time_defined && t + h > inst->stop_time + slack) {
-        fmu_log(inst, FMU_LOG_ERROR, "step to t = %.17g goes past stopTime = %.17g", t + h, inst->stop_time);
-        return fmi3Error;
-    }
+    if (!fmu_step_arguments_valid(inst, t, h)) return fmi3Error;
     /* no events, never an early return, never a request to stop */
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;

@@ -227,6 +227,31 @@ static bool ode_jacobian(void *user, double t, const double *x, double *J) {
     return true;
 }
 
+bool fmu_step_arguments_valid(FmuInstance *inst, double t, double h) {
+    /* the master's time must be ours, up to rounding of its own accumulation */
+    const double slack = 1e-9 * fmax(1.0, fabs(inst->time));
+    if (!isfinite(t) || fabs(t - inst->time) > slack) {
+        fmu_log(inst, FMU_LOG_ERROR, "currentCommunicationPoint = %.17g does not match the FMU's time %.17g", t,
+                inst->time);
+        return false;
+    }
+    if (!(h > 0.0) || !isfinite(h)) {
+        fmu_log(inst, FMU_LOG_ERROR, "communicationStepSize = %g must be finite and > 0", h);
+        return false;
+    }
+    /* the end of the step must be a later finite time: t + h can overflow, or round to t */
+    if (!isfinite(t + h) || !(t + h > t)) {
+        fmu_log(inst, FMU_LOG_ERROR, "communicationStepSize = %g from t = %.17g: the end of the step, %.17g, is not "
+                "a later finite time", h, t, t + h);
+        return false;
+    }
+    if (inst->stop_time_defined && t + h > inst->stop_time + slack) {
+        fmu_log(inst, FMU_LOG_ERROR, "step to t = %.17g goes past stopTime = %.17g", t + h, inst->stop_time);
+        return false;
+    }
+    return true;
+}
+
 bool fmu_advance(FmuInstance *inst, double h) {
     const FmuModelInfo *info = inst->info;
     if (!fmu_update(inst)) return false;

@@ -89,6 +89,11 @@ void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
 /* Bring every calculated variable up to date (applying changed parameters first). */
 bool fmu_update(FmuInstance *instance);
 
+/* Co-Simulation: may a step from communication point t with size h be taken? Logs why
+ * not: t must be the instance's time (up to the master's rounding), h finite and > 0,
+ * t + h a later finite time, within a defined stop time. Changes nothing. */
+bool fmu_step_arguments_valid(FmuInstance *instance, double t, double h);
+
 /* Co-Simulation: advance from instance->time by h, integrating continuous states. */
 bool fmu_advance(FmuInstance *instance, double h);
 

@@ -1326,6 +1326,36 @@ static void bad_steps(void) {
         REFUSED(&fx, api.DoStep(fx.c, 0.0, 1.0, fmi2True), "fmi2DoStep", "tau1 = 1e300");
         fx_close(&fx);
     }
+    /* a step so long that the integrator's limit of internal steps ends it: an error in bounded time */
+    if (!quick && fx_open(&fx, fmi2CoSimulation, "long")) {
+        check(set1(&fx, VR_rtol, 1e-6) == fmi2OK && cs_start(&fx, 0.0, false, 0.0), "start");
+        const double t0 = now();
+        REFUSED(&fx, api.DoStep(fx.c, 0.0, 1e7, fmi2True), "fmi2DoStep", "h = 1e7 s");
+        printf("  inputs: a doStep of 1e7 s failed after %.2f s: %s\n", now() - t0, fx.log.last);
+        check(get1(&fx, VR_q2) == 0.1, "the states stay at the start of the failed step");
+        fx_close(&fx);
+    }
+    /* regression: a step whose end overflows (t + h = inf) or rounds to t went to CVODE, which
+     * failed on it ("the mass matrix is not positive definite at q2 = -nan", "tout too close to
+     * t0") and left the instance in the error state; such a step is now refused as an argument */
+    const struct {
+        double t, h;
+        const char *what;
+    } ends[] = {{DBL_MAX, DBL_MAX, "t + h overflows"}, {1e300, DBL_MAX, "t + h = inf"},
+                {100.0, 1e-20, "t + h rounds to t"}, {1e20, 1.0, "t + h rounds to t at t = 1e20"}};
+    for (size_t k = 0; k < sizeof ends / sizeof ends[0]; k++) {
+        if (!fx_open(&fx, fmi2CoSimulation, "end of step")) continue;
+        check(cs_start(&fx, ends[k].t, false, 0.0), "start at t = %g", ends[k].t);
+        REFUSED(&fx, api.DoStep(fx.c, ends[k].t, ends[k].h, fmi2True), "fmi2DoStep", ends[k].what);
+        check(strstr(fx.log.all, "not a later finite time") != NULL, "%s: the message says why (log: \"%s\")",
+              ends[k].what, fx.log.all);
+        double last = NAN;
+        check(api.GetRealStatus(fx.c, fmi2LastSuccessfulTime, &last) == fmi2OK && last == ends[k].t,
+              "%s: not the error state, the time unchanged (last successful time %g)", ends[k].what, last);
+        check(ends[k].t > 1e3 || api.DoStep(fx.c, ends[k].t, 0.01, fmi2True) == fmi2OK, "%s: a proper step afterwards",
+              ends[k].what);
+        fx_close(&fx);
+    }
     /* steps so small or so long that they test the integrator's limits */
     if (fx_open(&fx, fmi2CoSimulation, "tiny")) {
         check(cs_start(&fx, 0.0, false, 0.0), "start");

@@ -13,6 +13,7 @@
  *
  *   clang -fsanitize=fuzzer,address,undefined ... (python build.py fuzz --seconds N)
  *   build/fuzz/fuzz_fmi2_replay FILE|DIR ...   (the same without libFuzzer, replay_main.c)
+ *   -DFUZZ_PORTABLE_INTEGRATOR: linked with ode_portable.c instead of CVODE (--integrator portable)
  *
  * Work per input is bounded: at most MAX_OPS calls; Co-Simulation steps share a budget
  * of simulated time, which one step per input may exceed; and CVODE's limit of internal
@@ -329,11 +330,16 @@ static void op_do_step(Run *run, Input *in, Slot *slot) {
     if ((mode & 3) == 1) t += real(in) * 1e-12;
     else if ((mode & 3) == 2) t = real(in);
     const double h = real(in);
-    /* the work bound: positive finite steps spend the budget; one step may exceed it */
+    /* the work bound: positive finite steps spend the budget; one step may exceed it (not with
+     * the portable integrator, whose limit of internal steps stays at the FMU's) */
     if (h > 0.0 && isfinite(h)) {
         if (h > run->budget) {
+#ifdef FUZZ_PORTABLE_INTEGRATOR
+            return;
+#else
             if (run->huge_step_used) return;
             run->huge_step_used = true;
+#endif
         } else {
             run->budget -= h;
         }
@@ -460,14 +466,16 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
         /* a buffer of the size, or of what the input says */
         const size_t room = which & 0x40 ? size - (size > 0) * (u8(in) % 2) : size;
         unsigned char *bytes = malloc(room + 1);
-        CALL(slot, fmi2SerializeFMUstate, slot->c, *state, (fmi2Byte *)bytes, room);
+        CALL(slot, fmi2SerializeFMUstate, slot->c, *state, which & 0x20 ? NULL : (fmi2Byte *)bytes, room);
         if (last_status == fmi2OK) {
             free(run->bytes);
             run->bytes = bytes;
             run->n_bytes = size;
-            /* what the FMU serialized, an instance of the same interface deserializes */
+            /* what the FMU serialized, an instance of the same interface deserializes (given memory) */
             fmi2FMUstate copy = NULL;
             const int errors = log_errors;
+            const long countdown = alloc_countdown;
+            alloc_countdown = -1;
             if (run->interface[index] == slot->co_simulation &&
                 fmi2DeSerializeFMUstate(slot->c, (fmi2Byte *)bytes, size, &copy) != fmi2OK) {
                 fprintf(stderr, "a serialized state does not deserialize: %s\n",
@@ -475,6 +483,7 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
                 abort();
             }
             fmi2FreeFMUstate(slot->c, &copy);
+            alloc_countdown = countdown;
         } else {
             free(bytes);
         }
@@ -517,7 +526,8 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
         }
         if ((repair & 1) && n >= 16) put_u32(bytes + 12, (uint32_t)n);
         if ((repair & 2) && n >= 4) put_u32(bytes + n - 4, crc32(bytes, n - 4));
-        CALL(slot, fmi2DeSerializeFMUstate, slot->c, null ? NULL : (fmi2Byte *)bytes, n, state);
+        CALL(slot, fmi2DeSerializeFMUstate, slot->c, null ? NULL : (fmi2Byte *)bytes, n,
+             (repair & 0x80) ? NULL : state);
         if (last_status == fmi2OK) run->interface[index] = slot->co_simulation;
         free(bytes);
         break;
@@ -535,10 +545,12 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
 }
 
 static void run_input(Run *run, Input *in) {
+    int allocator_armed = 0;  /* ops left during which an allocation may fail */
     for (int op = 0; op < MAX_OPS && in->n > 0; op++) {
         const uint8_t code = u8(in);
         Slot *slot = &run->slots[(code >> 7) & 1];
-        switch (code % 20) {
+        if (allocator_armed > 0 && --allocator_armed == 0) alloc_countdown = -1;
+        switch ((code & 0x7F) % 21) {
         case 0: op_instantiate(run, in, slot); break;
         case 1:
             fmi2FreeInstance(slot->c);
@@ -560,9 +572,15 @@ static void run_input(Run *run, Input *in) {
         case 15: op_model_exchange(in, slot); break;
         case 16: op_do_step(run, in, slot); break;
         case 17: op_co_simulation(in, slot); break;
+        case 20:
+            /* the allocation that many calls ahead fails, during the next op */
+            alloc_countdown = u8(in) % 4;
+            allocator_armed = 2;
+            break;
         default: op_simulate(run, in, slot); break;
         }
     }
+    alloc_countdown = -1;
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);

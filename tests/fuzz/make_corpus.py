@@ -23,9 +23,10 @@ SPECIAL = [0.0, "-0", 1.0, -1.0, 0.5, 0.1, 1e-3, 1e-9, 1e-300, 5e-324, 2.2250738
 M1, M2, L, G, FP, FA, RTOL, Q1, Q2, QD1, QD2 = range(11)
 DER_Q1, DER_Q2, DER_QD1, DER_QD2, TAU1, TAU2, E, TIP_X, TIP_Y = range(11, 20)
 
-# operation codes (code % 20), slot 1 with bit 7
+# operation codes ((code & 0x7F) % 21), slot 1 with bit 7
 INSTANTIATE, FREE, SETUP, ENTER_INIT, EXIT_INIT, TERMINATE, RESET, LOGGING, GET_REAL, SET_REAL = range(10)
 OTHER_TYPES, FMU_STATE, DIRECTIONAL, MODEL_EXCHANGE, DO_STEP, CO_SIMULATION, SIMULATE = 11, 12, 14, 15, 16, 17, 18
+FAIL_ALLOCATION = 20
 
 
 def r(x) -> bytes:
@@ -111,6 +112,9 @@ SEEDS = {
     + op(GET_REAL, bytes([1, 0, 200]), slot=1) + op(INSTANTIATE, 0b0000_0100, 1, slot=1) + op(FREE, slot=1),
     "logging_and_types": bytes([ME_FRESH]) + op(LOGGING, 2, 0, 3, 1) + op(LOGGING, 1, 4, 1)
     + op(OTHER_TYPES, 0, 1, 0) + op(OTHER_TYPES, 5, 2, 0, 1) + op(OTHER_TYPES, 8 | 2, 1),
+    "failing_allocations": bytes([CS_READY]) + op(FAIL_ALLOCATION, 0) + fmu_state(0, 0)
+    + op(FAIL_ALLOCATION, 1) + fmu_state(0, 1) + fmu_state(3, 0) + op(FAIL_ALLOCATION, 0) + fmu_state(5, 2)
+    + op(INSTANTIATE, 0b0100_0001, 2, 0, slot=1) + op(FAIL_ALLOCATION, 0, slot=1) + op(RESET, slot=1),
     "huge_values": bytes([CS_READY]) + set_real([(TAU1, 1e300), (QD1, 1e154)]) + get_real([E])
     + step(1.0) + get_real([Q1, E]) + op(RESET) + set_real([(QD2, 1e15)]) + op(ENTER_INIT) + op(EXIT_INIT),
 }
