@@ -656,48 +656,17 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
 
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
     BEGIN(fmi2SetTime, ME_ONLY)
-    if (!isfinite(time)) {
-        fmu_log(inst, FMU_LOG_ERROR, "time = %g is not finite", time);
-        return fmi2Error;
-    }
-    inst->time = time;
-    inst->values_dirty = true;
-    return fmi2OK;
-}
-
-/* check a state-sized array argument */
-static bool state_array(FmuInstance *inst, const void *array, size_t n, const char *what) {
-    if (n != inst->info->n_states) {
-        fmu_log(inst, FMU_LOG_ERROR, "%s has %zu elements, this model has %zu continuous states", what, n,
-                inst->info->n_states);
-        return false;
-    }
-    if (n > 0 && !array) {
-        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", what);
-        return false;
-    }
-    return true;
+    return fmu_set_time(inst, time) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     BEGIN(fmi2SetContinuousStates, ME_ONLY)
-    if (!state_array(inst, x, nx, "x")) return fmi2Error;
-    const FmuModelInfo *info = inst->info;
-    for (size_t i = 0; i < nx; i++) {
-        if (!isfinite(x[i])) {
-            fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
-                    info->variables[info->state_vr[i]].name, x[i]);
-            return fmi2Error;
-        }
-    }
-    for (size_t i = 0; i < nx; i++) inst->values.real[info->state_vr[i]] = x[i];
-    inst->values_dirty = true;
-    return fmi2OK;
+    return fmu_set_continuous_states(inst, x, nx, "x") ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     BEGIN(fmi2GetDerivatives, ME_ONLY)
-    if (!state_array(inst, derivatives, nx, "derivatives")) return fmi2Error;
+    if (!fmu_state_array_valid(inst, derivatives, nx, "derivatives")) return fmi2Error;
     if (update_for_reading(inst, FMU_REAL, NULL, 0) != fmi2OK) return fmi2Error;
     for (size_t i = 0; i < nx; i++) derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
     return fmi2OK;
@@ -715,16 +684,12 @@ fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], s
 
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     BEGIN(fmi2GetContinuousStates, ME_ONLY)
-    if (!state_array(inst, x, nx, "x")) return fmi2Error;
-    for (size_t i = 0; i < nx; i++) x[i] = inst->values.real[inst->info->state_vr[i]];
-    return fmi2OK;
+    return fmu_get_continuous_states(inst, x, nx, "x") ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
     BEGIN(fmi2GetNominalsOfContinuousStates, ME_ONLY)
-    if (!state_array(inst, x_nominal, nx, "x_nominal")) return fmi2Error;
-    for (size_t i = 0; i < nx; i++) x_nominal[i] = inst->info->state_nominal[i];
-    return fmi2OK;
+    return fmu_get_state_nominals(inst, x_nominal, nx, "x_nominal") ? fmi2OK : fmi2Error;
 }
 
 /* ---- Co-Simulation ---- */

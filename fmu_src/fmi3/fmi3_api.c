@@ -982,50 +982,20 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
     BEGIN(fmi3SetTime, ME_ONLY)
-    if (!isfinite(time)) {
-        fmu_log(inst, FMU_LOG_ERROR, "time = %g is not finite", time);
-        return fmi3Error;
-    }
-    inst->time = time;
-    inst->values_dirty = true;
-    return fmi3OK;
-}
-
-/* check a state-sized array argument */
-static bool state_array(FmuInstance *inst, const void *array, size_t n, const char *what) {
-    if (n != inst->info->n_states) {
-        fmu_log(inst, FMU_LOG_ERROR, "%s has %zu elements, this model has %zu continuous states", what, n,
-                inst->info->n_states);
-        return false;
-    }
-    if (n > 0 && !array) {
-        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", what);
-        return false;
-    }
-    return true;
+    return fmu_set_time(inst, time) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates) {
     BEGIN(fmi3SetContinuousStates, ME_ONLY)
-    const FmuModelInfo *info = inst->info;
-    if (!state_array(inst, continuousStates, nContinuousStates, "continuousStates")) return fmi3Error;
-    for (size_t i = 0; i < nContinuousStates; i++) {
-        if (!isfinite(continuousStates[i])) {
-            fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
-                    info->variables[info->state_vr[i]].name, continuousStates[i]);
-            return fmi3Error;
-        }
-    }
-    for (size_t i = 0; i < nContinuousStates; i++) inst->values.real[info->state_vr[i]] = continuousStates[i];
-    inst->values_dirty = true;
-    return fmi3OK;
+    return fmu_set_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates") ? fmi3OK
+                                                                                                     : fmi3Error;
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates) {
     BEGIN(fmi3GetContinuousStateDerivatives, ME_ONLY)
-    if (!state_array(inst, derivatives, nContinuousStates, "derivatives")) return fmi3Error;
+    if (!fmu_state_array_valid(inst, derivatives, nContinuousStates, "derivatives")) return fmi3Error;
     if (update_for_reading(inst, NULL, 0) != fmi3OK) return fmi3Error;
     for (size_t i = 0; i < nContinuousStates; i++)
         derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
@@ -1045,18 +1015,14 @@ fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndica
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
     BEGIN(fmi3GetContinuousStates, ME_ONLY)
-    if (!state_array(inst, continuousStates, nContinuousStates, "continuousStates")) return fmi3Error;
-    for (size_t i = 0; i < nContinuousStates; i++)
-        continuousStates[i] = inst->values.real[inst->info->state_vr[i]];
-    return fmi3OK;
+    return fmu_get_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates") ? fmi3OK
+                                                                                                     : fmi3Error;
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                              size_t nContinuousStates) {
     BEGIN(fmi3GetNominalsOfContinuousStates, ME_ONLY)
-    if (!state_array(inst, nominals, nContinuousStates, "nominals")) return fmi3Error;
-    for (size_t i = 0; i < nContinuousStates; i++) nominals[i] = inst->info->state_nominal[i];
-    return fmi3OK;
+    return fmu_get_state_nominals(inst, nominals, nContinuousStates, "nominals") ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {

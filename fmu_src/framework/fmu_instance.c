@@ -227,6 +227,57 @@ static bool ode_jacobian(void *user, double t, const double *x, double *J) {
     return true;
 }
 
+bool fmu_set_time(FmuInstance *inst, double time) {
+    if (!isfinite(time)) {
+        fmu_log(inst, FMU_LOG_ERROR, "time = %g is not finite", time);
+        return false;
+    }
+    inst->time = time;
+    inst->values_dirty = true;
+    return true;
+}
+
+bool fmu_state_array_valid(FmuInstance *inst, const void *array, size_t n, const char *what) {
+    if (n != inst->info->n_states) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s has %zu elements, this model has %zu continuous states", what, n,
+                inst->info->n_states);
+        return false;
+    }
+    if (n > 0 && !array) {
+        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", what);
+        return false;
+    }
+    return true;
+}
+
+bool fmu_set_continuous_states(FmuInstance *inst, const double *x, size_t n, const char *what) {
+    const FmuModelInfo *info = inst->info;
+    if (!fmu_state_array_valid(inst, x, n, what)) return false;
+    /* all checked before any is written: a refused call changes nothing */
+    for (size_t i = 0; i < n; i++) {
+        if (!isfinite(x[i])) {
+            fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
+                    info->variables[info->state_vr[i]].name, x[i]);
+            return false;
+        }
+    }
+    for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
+    inst->values_dirty = true;
+    return true;
+}
+
+bool fmu_get_continuous_states(FmuInstance *inst, double *x, size_t n, const char *what) {
+    if (!fmu_state_array_valid(inst, x, n, what)) return false;
+    for (size_t i = 0; i < n; i++) x[i] = inst->values.real[inst->info->state_vr[i]];
+    return true;
+}
+
+bool fmu_get_state_nominals(FmuInstance *inst, double *x, size_t n, const char *what) {
+    if (!fmu_state_array_valid(inst, x, n, what)) return false;
+    for (size_t i = 0; i < n; i++) x[i] = inst->info->state_nominal[i];
+    return true;
+}
+
 bool fmu_step_arguments_valid(FmuInstance *inst, double t, double h) {
     /* the master's time must be ours, up to rounding of its own accumulation */
     const double slack = 1e-9 * fmax(1.0, fabs(inst->time));

@@ -89,6 +89,22 @@ void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
 /* Bring every calculated variable up to date (applying changed parameters first). */
 bool fmu_update(FmuInstance *instance);
 
+/* ---- Model Exchange: time and the continuous-state vectors, checked for both FMI layers ---- */
+
+/* Set the time; refuses (and logs) a non-finite one. */
+bool fmu_set_time(FmuInstance *instance, double time);
+
+/* Is `array` (named `what` in messages) a state-sized argument: n equal to the number of
+ * continuous states and not NULL? */
+bool fmu_state_array_valid(FmuInstance *instance, const void *array, size_t n, const char *what);
+
+/* Set the continuous states; refuses a wrong size, NULL or a non-finite element, naming it. */
+bool fmu_set_continuous_states(FmuInstance *instance, const double *x, size_t n, const char *what);
+
+/* Copy the continuous states or their nominal values into x. */
+bool fmu_get_continuous_states(FmuInstance *instance, double *x, size_t n, const char *what);
+bool fmu_get_state_nominals(FmuInstance *instance, double *x, size_t n, const char *what);
+
 /* Co-Simulation: may a step from communication point t with size h be taken? Logs why
  * not: t must be the instance's time (up to the master's rounding), h finite and > 0,
  * t + h a later finite time, within a defined stop time. Changes nothing. */
