@@ -242,24 +242,9 @@ void fmi2FreeInstance(fmi2Component c) {
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     BEGIN(fmi2SetupExperiment, 0)
-    if (!isfinite(startTime)) {
-        fmu_log(inst, FMU_LOG_ERROR, "startTime = %g is not finite", startTime);
-        return fmi2Error;
-    }
-    if (stopTimeDefined && (!isfinite(stopTime) || stopTime < startTime)) {
-        fmu_log(inst, FMU_LOG_ERROR, "stopTime = %g must be finite and >= startTime = %g", stopTime, startTime);
-        return fmi2Error;
-    }
-    if (toleranceDefined && !(tolerance > 0.0 && tolerance < 1.0)) {
-        fmu_log(inst, FMU_LOG_ERROR, "tolerance = %g must lie in (0, 1)", tolerance);
-        return fmi2Error;
-    }
-    inst->tolerance_defined = toleranceDefined != fmi2False;
-    inst->tolerance = tolerance;
-    inst->start_time = inst->time = startTime;
-    inst->stop_time_defined = stopTimeDefined != fmi2False;
-    inst->stop_time = stopTime;
-    return fmi2OK;
+    const bool ok = fmu_setup_experiment(inst, toleranceDefined != fmi2False, tolerance, startTime,
+                                         stopTimeDefined != fmi2False, stopTime);
+    return ok ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {

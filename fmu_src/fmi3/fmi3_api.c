@@ -303,23 +303,8 @@ void fmi3FreeInstance(fmi3Instance instance) {
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
     BEGIN(fmi3EnterInitializationMode, 0)
-    if (!isfinite(startTime)) {
-        fmu_log(inst, FMU_LOG_ERROR, "startTime = %g is not finite", startTime);
+    if (!fmu_setup_experiment(inst, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
         return fmi3Error;
-    }
-    if (stopTimeDefined && (!isfinite(stopTime) || stopTime < startTime)) {
-        fmu_log(inst, FMU_LOG_ERROR, "stopTime = %g must be finite and >= startTime = %g", stopTime, startTime);
-        return fmi3Error;
-    }
-    if (toleranceDefined && !(tolerance > 0.0 && tolerance < 1.0)) {
-        fmu_log(inst, FMU_LOG_ERROR, "tolerance = %g must lie in (0, 1)", tolerance);
-        return fmi3Error;
-    }
-    inst->tolerance_defined = toleranceDefined;
-    inst->tolerance = tolerance;
-    inst->start_time = inst->time = startTime;
-    inst->stop_time_defined = stopTimeDefined;
-    inst->stop_time = stopTime;
     inst->state = FMU_INITIALIZATION_MODE;
     return fmi3OK;
 }

@@ -227,6 +227,28 @@ static bool ode_jacobian(void *user, double t, const double *x, double *J) {
     return true;
 }
 
+bool fmu_setup_experiment(FmuInstance *inst, bool tolerance_defined, double tolerance, double start_time,
+                          bool stop_time_defined, double stop_time) {
+    if (!isfinite(start_time)) {
+        fmu_log(inst, FMU_LOG_ERROR, "startTime = %g is not finite", start_time);
+        return false;
+    }
+    if (stop_time_defined && (!isfinite(stop_time) || stop_time < start_time)) {
+        fmu_log(inst, FMU_LOG_ERROR, "stopTime = %g must be finite and >= startTime = %g", stop_time, start_time);
+        return false;
+    }
+    if (tolerance_defined && !(tolerance > 0.0 && tolerance < 1.0)) {
+        fmu_log(inst, FMU_LOG_ERROR, "tolerance = %g must lie in (0, 1)", tolerance);
+        return false;
+    }
+    inst->tolerance_defined = tolerance_defined;
+    inst->tolerance = tolerance;
+    inst->start_time = inst->time = start_time;
+    inst->stop_time_defined = stop_time_defined;
+    inst->stop_time = stop_time;
+    return true;
+}
+
 bool fmu_set_time(FmuInstance *inst, double time) {
     if (!isfinite(time)) {
         fmu_log(inst, FMU_LOG_ERROR, "time = %g is not finite", time);

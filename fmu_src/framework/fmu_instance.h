@@ -89,6 +89,11 @@ void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
 /* Bring every calculated variable up to date (applying changed parameters first). */
 bool fmu_update(FmuInstance *instance);
 
+/* Record the experiment (fmi2SetupExperiment, fmi3EnterInitializationMode); refuses, and
+ * logs, a non-finite start, a stop before the start and a tolerance outside (0, 1). */
+bool fmu_setup_experiment(FmuInstance *instance, bool tolerance_defined, double tolerance, double start_time,
+                          bool stop_time_defined, double stop_time);
+
 /* ---- Model Exchange: time and the continuous-state vectors, checked for both FMI layers ---- */
 
 /* Set the time; refuses (and logs) a non-finite one. */
