@@ -70,8 +70,8 @@
 #define MASK_fmi2GetStringStatus MASK_fmi2GetStatus
 
 /* Functions of one interface type only. */
-#define ME_ONLY 1
-#define CS_ONLY 2
+#define ME_ONLY FMU_ME_ONLY
+#define CS_ONLY FMU_CS_ONLY
 
 /* Enter an API function: resolve the instance, name the call, check the state.
  * Returns fmi2Error from the caller when the call is not allowed. */
@@ -81,28 +81,22 @@
     inst->call = #function;                                                                        \
     if (!allowed(inst, MASK_##function, only)) return fmi2Error;
 
-static bool allowed(FmuInstance *inst, unsigned mask, int only) {
-    if (only == ME_ONLY && inst->co_simulation) {
-        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
-        return false;
+/* the current state, in the words of FMI 2.0 */
+static const char *state_name(FmuState state) {
+    switch (state) {
+    case FMU_INSTANTIATED: return "the instantiated state";
+    case FMU_INITIALIZATION_MODE: return "initialization mode";
+    case FMU_EVENT_MODE: return "event mode";
+    case FMU_CONTINUOUS_TIME_MODE: return "continuous-time mode";
+    case FMU_STEP_COMPLETE: return "the step-complete state";
+    case FMU_TERMINATED: return "the terminated state";
+    case FMU_ERROR: return "the error state (call fmi2Reset or fmi2FreeInstance)";
+    default: return "this state";
     }
-    if (only == CS_ONLY && !inst->co_simulation) {
-        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
-        return false;
-    }
-    if (!(inst->state & mask)) {
-        fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s",
-                inst->state == FMU_INSTANTIATED         ? "the instantiated state"
-                : inst->state == FMU_INITIALIZATION_MODE ? "initialization mode"
-                : inst->state == FMU_EVENT_MODE          ? "event mode"
-                : inst->state == FMU_CONTINUOUS_TIME_MODE ? "continuous-time mode"
-                : inst->state == FMU_STEP_COMPLETE       ? "the step-complete state"
-                : inst->state == FMU_TERMINATED          ? "the terminated state"
-                : inst->state == FMU_ERROR               ? "the error state (call fmi2Reset or fmi2FreeInstance)"
-                                                         : "this state");
-        return false;
-    }
-    return true;
+}
+
+static bool allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
+    return fmu_call_allowed(inst, mask, only, state_name(inst->state));
 }
 
 /* A failure of the model: the simulation cannot go on with this instance. */
@@ -230,7 +224,7 @@ void fmi2FreeInstance(fmi2Component c) {
     FmuInstance *inst = (FmuInstance *)c;
     if (!inst) return;
     inst->call = "fmi2FreeInstance";
-    if (!allowed(inst, ANY_LIVE_STATE, 0)) return;
+    if (!allowed(inst, ANY_LIVE_STATE, FMU_ANY_INTERFACE)) return;
     void (*release)(void *) = inst->allocator.release;
     Fmi2Environment *env = inst->log_env;
     fmu_instance_free(inst);

@@ -78,8 +78,8 @@
 #define MASK_fmi3DoStep STEP_MODE
 
 /* Functions of one interface type only. */
-#define ME_ONLY 1
-#define CS_ONLY 2
+#define ME_ONLY FMU_ME_ONLY
+#define CS_ONLY FMU_CS_ONLY
 
 /* Enter an API function: resolve the instance, name the call, check the state.
  * Returns fmi3Error from the caller when the call is not allowed. */
@@ -103,20 +103,8 @@ static const char *state_name(FmuState state) {
     }
 }
 
-static bool allowed(FmuInstance *inst, unsigned mask, int only) {
-    if (only == ME_ONLY && inst->co_simulation) {
-        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
-        return false;
-    }
-    if (only == CS_ONLY && !inst->co_simulation) {
-        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
-        return false;
-    }
-    if (!(inst->state & mask)) {
-        fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s", state_name(inst->state));
-        return false;
-    }
-    return true;
+static bool allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
+    return fmu_call_allowed(inst, mask, only, state_name(inst->state));
 }
 
 /* A failure of the model: the simulation cannot go on with this instance. */
@@ -292,7 +280,7 @@ void fmi3FreeInstance(fmi3Instance instance) {
     FmuInstance *inst = (FmuInstance *)instance;
     if (!inst) return;
     inst->call = "fmi3FreeInstance";
-    if (!allowed(inst, MASK_fmi3FreeInstance, 0)) return;
+    if (!allowed(inst, MASK_fmi3FreeInstance, FMU_ANY_INTERFACE)) return;
     Fmi3Environment *env = inst->log_env;
     fmu_instance_free(inst);
     free(env);

@@ -50,6 +50,22 @@ void fmu_log_error(FmuInstance *inst, const char *format, ...) {
     va_end(args);
 }
 
+bool fmu_call_allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only, const char *state_description) {
+    if (only == FMU_ME_ONLY && inst->co_simulation) {
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
+        return false;
+    }
+    if (only == FMU_CS_ONLY && !inst->co_simulation) {
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
+        return false;
+    }
+    if (!(inst->state & mask)) {
+        fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s", state_description);
+        return false;
+    }
+    return true;
+}
+
 bool fmu_enable_log_category(FmuInstance *inst, const char *category, bool on) {
     int k = category_index(inst->info, category);
     if (k < 0) return false;

@@ -77,6 +77,14 @@ void fmu_instance_reset(FmuInstance *instance);
  * delivered; events and calls only when logging is on and their category enabled. */
 void fmu_log(FmuInstance *instance, FmuLogLevel level, const char *format, ...) FMU_PRINTF_FORMAT(3, 4);
 
+/* Which interface type an API function belongs to. */
+typedef enum { FMU_ANY_INTERFACE = 0, FMU_ME_ONLY = 1, FMU_CS_ONLY = 2 } FmuInterfaceOnly;
+
+/* May instance->call be made now: is the instance of the function's interface type and
+ * in one of the states of `mask`? If not, log why ("illegal call sequence: not allowed in
+ * <state_description>", the layer's name for the current state) and return false. */
+bool fmu_call_allowed(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only, const char *state_description);
+
 /* Enable a category by name; false when the model does not declare it. */
 bool fmu_enable_log_category(FmuInstance *instance, const char *category, bool on);
 
