@@ -17,7 +17,6 @@
       <File name="ode_portable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
-      <File name="spd_solve.c"/>
       <File name="cartpole_chain.c"/>
       <File name="cartpole_model.c"/>
       <File name="model_variables.c"/>
@@ -34,7 +33,6 @@
       <File name="ode_portable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
-      <File name="spd_solve.c"/>
       <File name="cartpole_chain.c"/>
       <File name="cartpole_model.c"/>
       <File name="model_variables.c"/>

@@ -1,7 +1,9 @@
 /* Benchmark of the CartPole FMU, linked from the model's own sources (no .so, no FMPy):
  *
  *   derivatives   ns per call of the closed form of SPEC.md (closed_form.c), of the bare
- *                 Newton-Euler forward dynamics (sc_forward_dynamics) and of the FMI path
+ *                 Newton-Euler forward dynamics, compiled for the cart-pole's shape as the FMU
+ *                 uses it (cartpole_forward_dynamics) and for any shape (sc_forward_dynamics),
+ *                 and of the FMI path
  *                 (fmi2SetContinuousStates of a fresh state, then fmi2GetDerivatives);
  *                 each call's result feeds the next state (semi-implicit Euler, 1 ms), so
  *                 the calls form one serial dependency chain, as in an ODE solver
@@ -125,6 +127,11 @@ static void eval_closed_form(Context *ctx, const double x[N_STATES], double qdd[
 
 static void eval_newton_euler(Context *ctx, const double x[N_STATES], double qdd[2]) {
     static const double tau[2] = {0.0, 0.0};
+    if (!cartpole_forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
+}
+
+static void eval_newton_euler_any_shape(Context *ctx, const double x[N_STATES], double qdd[2]) {
+    static const double tau[2] = {0.0, 0.0};
     if (!sc_forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
 }
 
@@ -144,6 +151,7 @@ typedef struct {
 static const Variant variants[] = {
     {"closed_form", eval_closed_form},
     {"newton_euler", eval_newton_euler},
+    {"newton_euler_any_shape", eval_newton_euler_any_shape},
     {"fmi2", eval_fmi2},
 };
 #define N_VARIANTS ((int)(sizeof variants / sizeof variants[0]))
@@ -151,7 +159,10 @@ static const Variant variants[] = {
 static void context_init(Context *ctx) {
     const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01};   /* SPEC's defaults */
     ctx->parameters = (CfParameters){p.m1, p.m2, p.l, p.g, p.fp, p.fa};
-    cartpole_build_chain(&p, &ctx->chain);
+    if (cartpole_build_chain(&p, &ctx->chain) != cartpole_forward_dynamics) {
+        fprintf(stderr, "bench: the cart-pole chain does not have the cart-pole's shape\n");
+        exit(2);
+    }
     ctx->me = new_instance(fmi2ModelExchange);
     initialize(ctx->me, fmi2ModelExchange);
 }
@@ -296,7 +307,7 @@ int main(int argc, char **argv) {
             fprintf(stderr, "bench: unknown variant %s\n", argv[a + 1]);
             return 1;
         } else {
-            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|fmi2 N\n");
+            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|newton_euler_any_shape|fmi2 N\n");
             return 1;
         }
     }
@@ -376,7 +387,7 @@ int main(int argc, char **argv) {
 
     printf("derivative evaluation (median of %d x %d chained calls)\n", repeats, CHAIN_CALLS);
     for (int v = 0; v < N_VARIANTS; v++)
-        printf("  %-14s %8.1f ns/call  %5.2fx closed form\n", variants[v].name, ns_median[v],
+        printf("  %-22s %8.1f ns/call  %5.2fx closed form\n", variants[v].name, ns_median[v],
                ns_median[v] / ns_median[0]);
     printf("co-simulation, 10 s swing from the default start, rtol %g (reference: RK4 h = %g s, "
            "its error ~%.1e)\n", rtol, REFERENCE_STEP, ref_error);

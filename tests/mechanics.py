@@ -41,8 +41,10 @@ class Mechanics:
         lib = ctypes.CDLL(str(path))
         lib.shim_cartpole_inverse_dynamics.argtypes = [_dp, _dp, _dp, _dp, _dp]
         lib.shim_cartpole_inverse_dynamics.restype = None
-        lib.shim_cartpole_forward_dynamics.argtypes = [_dp, _dp, _dp, _dp, _dp, _dp, _dp, _dp]
+        lib.shim_cartpole_forward_dynamics.argtypes = [_dp, _dp, _dp, _dp, _dp, _dp, _dp, _dp, ctypes.c_int]
         lib.shim_cartpole_forward_dynamics.restype = ctypes.c_int
+        lib.shim_cartpole_has_compiled_shape.argtypes = [_dp]
+        lib.shim_cartpole_has_compiled_shape.restype = ctypes.c_int
         lib.shim_chain_dynamics.argtypes = [ctypes.c_int, _ip, _ip] + [_dp] * 14
         lib.shim_chain_dynamics.restype = ctypes.c_int
         self.lib = lib
@@ -60,13 +62,19 @@ class Mechanics:
         self.lib.shim_cartpole_inverse_dynamics(self._params(p), _f64(q, 2), _f64(qd, 2), _f64(qdd, 2), tau)
         return tau
 
-    def cartpole_forward_dynamics(self, p, q, qd, tau) -> ForwardResult:
+    def cartpole_has_compiled_shape(self, p) -> bool:
+        """Whether these parameters' chain runs cartpole_forward_dynamics (the code compiled
+        for the cart-pole's shape) rather than sc_forward_dynamics."""
+        return bool(self.lib.shim_cartpole_has_compiled_shape(self._params(p)))
+
+    def cartpole_forward_dynamics(self, p, q, qd, tau, any_shape: bool = False) -> ForwardResult:
+        """The FMU's forward dynamics, or with any_shape the general sc_forward_dynamics."""
         M = np.zeros(4)
         b = np.zeros(2)
         qdd = np.zeros(2)
         e = np.zeros(1)
         ok = self.lib.shim_cartpole_forward_dynamics(self._params(p), _f64(q, 2), _f64(qd, 2), _f64(tau, 2),
-                                                     M, b, qdd, e)
+                                                     M, b, qdd, e, int(any_shape))
         if not ok:
             raise ValueError("mass matrix not positive definite")
         return ForwardResult(M.reshape(2, 2), b, qdd, float(e[0]))

@@ -91,9 +91,13 @@ def test_inverse_dynamics_matches_closed_form(mech):
     assert worst < RTOL
 
 
-def test_mass_matrix_bias_energy_match_closed_form(mech):
+SHAPES = pytest.mark.parametrize("any_shape", [False, True], ids=["cartpole_shape", "any_shape"])
+
+
+@SHAPES
+def test_mass_matrix_bias_energy_match_closed_form(mech, any_shape):
     for p, q, qd, _, tau in random_points(seed=2):
-        r = mech.cartpole_forward_dynamics(p, q, qd, tau)
+        r = mech.cartpole_forward_dynamics(p, q, qd, tau, any_shape)
         where = f"p={p}, q={q}, qd={qd}"
         # M_ij is bounded by sqrt(M_ii M_jj) (Cauchy-Schwarz for an SPD matrix): its natural scale,
         # also where cos q2 ~ 0 makes M_12 itself vanish.
@@ -105,9 +109,10 @@ def test_mass_matrix_bias_energy_match_closed_form(mech):
         assert_close(r.energy, cf.energy(p, q, qd), np.abs(cf.energy_terms(p, q, qd)).sum(), f"E at {where}")
 
 
-def test_forward_dynamics_matches_closed_form(mech):
+@SHAPES
+def test_forward_dynamics_matches_closed_form(mech, any_shape):
     for p, q, qd, _, tau in random_points(seed=3):
-        r = mech.cartpole_forward_dynamics(p, q, qd, tau)
+        r = mech.cartpole_forward_dynamics(p, q, qd, tau, any_shape)
         ref = cf.forward_dynamics(p, q, qd, tau)
         r_scale = np.abs(tau) + cartpole_id_scale(p, q, qd, np.zeros(2))
         assert_close(r.qdd, ref, fd_scale(cf.mass_matrix(p, q), r_scale, ref), f"qdd at p={p}, q={q}, qd={qd}")
@@ -119,6 +124,28 @@ def test_forward_dynamics_inverts_inverse_dynamics(mech):
         back = mech.cartpole_forward_dynamics(p, q, qd, tau).qdd
         r_scale = np.abs(tau) + cartpole_id_scale(p, q, qd, qdd)
         assert_close(back, qdd, fd_scale(cf.mass_matrix(p, q), r_scale, qdd), f"FD(ID(qdd)) at p={p}, q={q}")
+
+
+def test_every_valid_cartpole_runs_the_code_compiled_for_its_shape(mech):
+    """cartpole_build_chain hands the FMU the version compiled for the cart-pole's shape
+    whenever the parameters are valid (the FMU refuses l <= 0), and the general one for a
+    chain of another shape (l = 0 puts the pole's mass at the hinge)."""
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        assert mech.cartpole_has_compiled_shape(random_params(rng))
+    assert mech.cartpole_has_compiled_shape(cf.Params(1, 1, 1e-300, 0, 0, 0))
+    assert not mech.cartpole_has_compiled_shape(cf.Params(1, 1, 0.0, 9.81, 0, 0))
+
+
+def test_compiled_shape_gives_the_general_code_s_numbers_bit_for_bit(mech):
+    """Both versions run the same operations in the same order (serial_chain_recursion.h);
+    the constant shape only removes the branches around them."""
+    for p, q, qd, _, tau in random_points(seed=12, n=500):
+        fast = mech.cartpole_forward_dynamics(p, q, qd, tau)
+        general = mech.cartpole_forward_dynamics(p, q, qd, tau, any_shape=True)
+        for name in ("M", "bias", "qdd"):
+            np.testing.assert_array_equal(getattr(fast, name), getattr(general, name), err_msg=f"{name} at {p}, {q}")
+        assert fast.energy == general.energy
 
 
 def test_mass_matrix_spd_and_singularity_formula(mech):

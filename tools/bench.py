@@ -48,7 +48,8 @@ CALLGRIND_CALLS = 10000          # chained calls counted per variant (a 10 s swi
 PEERS = [("Pinocchio: bias + CRBA + Cholesky", 3100), ("MuJoCo `mj_forward`", 9500)]
 VARIANTS = {                     # bench --calls VARIANT: the functions callgrind counts
     "closed_form": ["cf_forward_dynamics"],
-    "newton_euler": ["sc_forward_dynamics"],
+    "newton_euler": ["cartpole_forward_dynamics"],
+    "newton_euler_any_shape": ["sc_forward_dynamics"],
     "fmi2": ["fmi2SetContinuousStates", "fmi2GetDerivatives"],
 }
 
@@ -343,7 +344,8 @@ def markdown(r: dict) -> str:
     lines += ["| derivative evaluation (chained calls) | ns/call | instructions/call | of them sin/cos | "
               "× closed form (instructions) |", "|---|---:|---:|---:|---:|"]
     labels = {"closed_form": "closed form of SPEC.md (`bench/closed_form.c`)",
-              "newton_euler": "Newton–Euler `sc_forward_dynamics`",
+              "newton_euler": "Newton–Euler for the cart-pole's shape (`cartpole_forward_dynamics`, the FMU's)",
+              "newton_euler_any_shape": "Newton–Euler for any shape (`sc_forward_dynamics`)",
               "fmi2": "FMI: `fmi2SetContinuousStates` + `fmi2GetDerivatives`"}
     for key, label in labels.items():
         c = cg.get(key, {})

@@ -9,6 +9,7 @@
 typedef struct {
     SerialChain chain;
     SerialChainData data;
+    ForwardDynamics forward_dynamics;   /* the one compiled for the chain's shape */
 } CartPoleWorkspace;
 
 const size_t model_workspace_size = sizeof(CartPoleWorkspace);
@@ -51,7 +52,7 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     if (!ok) return false;
 
     const CartPoleParameters p = {r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa]};
-    cartpole_build_chain(&p, &w->chain);
+    w->forward_dynamics = cartpole_build_chain(&p, &w->chain);
     return true;
 }
 
@@ -63,7 +64,7 @@ bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
     const double tau[2] = {r[VR_tau1], r[VR_tau2]};
     double qdd[2];
 
-    if (!sc_forward_dynamics(&w->chain, &w->data, q, qd, tau, qdd)) {
+    if (!w->forward_dynamics(&w->chain, &w->data, q, qd, tau, qdd)) {
         fmu_log_error(log, "the mass matrix is not positive definite at q2 = %g", q[1]);
         return false;
     }

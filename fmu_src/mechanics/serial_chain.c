@@ -1,79 +1,32 @@
-/* Recursive Newton-Euler (Luh-Walker-Paul form, link frames) for a serial chain.
- * Names follow the textbook: R, p (joint transform), w, dw (angular velocity and
- * acceleration), a (origin acceleration), f, nm (force and moment from the parent).
- *
- * Speed comes from the chain's structure, found once by sc_add_joint: a unit joint
- * axis picks one component, a point mass has no rotational terms, a centre of mass
- * or a joint at the link origin drops its cross products, and a revolute joint
- * without a fixed rotation turns only two components. The bias and all columns of M
- * share one sweep over the links. */
+/* The serial chain's entry points for any shape: building a chain, and the
+ * Newton-Euler algorithms of serial_chain_recursion.h with the shape read at run time. */
 #include "serial_chain.h"
 
 #include <math.h>
 #include <string.h>
 
-#include "spd_solve.h"
+#include "serial_chain_recursion.h"
 #include "vec3.h"
-
-/* the small helpers of the sweep below belong inlined into it */
-#if defined(__GNUC__)
-#define SC_INLINE static inline __attribute__((always_inline))
-#else
-#define SC_INLINE static inline
-#endif
-
-/* Net force F and moment N (about the link origin) that give link i the motion
- * (w, dw, a): F = m (a + dw x c + w x (w x c)), N = c x F + I dw + w x I w.
- * w = NULL and dw = NULL stand for zero (they are literals where it is inlined). */
-SC_INLINE void link_wrench(const SerialChain *chain, int i, const double *w, const double *dw,
-                           const double a[3], double F[3], double N[3]) {
-    const double m = chain->mass[i];
-    if (chain->com_at_origin[i]) {
-        v3_scale(m, a, F);
-        N[0] = N[1] = N[2] = 0.0;
-    } else {
-        const double *c = chain->com[i];
-        double ac[3] = {a[0], a[1], a[2]}, t[3];
-        if (dw) {
-            v3_cross(dw, c, t);
-            v3_add(ac, t, ac);
-        }
-        if (w) {
-            v3_cross2(w, c, t);
-            v3_add(ac, t, ac);
-        }
-        v3_scale(m, ac, F);
-        v3_cross(c, F, N);
-    }
-    if (!chain->point_mass[i]) {
-        const double *I = &chain->inertia[i][0][0];
-        double Idw[3], Iw[3], wIw[3];
-        if (dw) {
-            m3_mul(I, dw, Idw);
-            v3_add(N, Idw, N);
-        }
-        if (w) {
-            m3_mul(I, w, Iw);
-            v3_cross(w, Iw, wIw);
-            v3_add(N, wIw, N);
-        }
-    }
-}
 
 void sc_init(SerialChain *chain, const double gravity[3]) {
     memset(chain, 0, sizeof *chain);
-    if (gravity) memcpy(chain->gravity, gravity, sizeof chain->gravity);
+    if (!gravity) return;
+    for (int k = 0; k < 3; k++) {
+        chain->gravity[k] = gravity[k];
+        chain->base_acc[k] = -gravity[k];
+    }
 }
 
 int sc_add_joint(SerialChain *chain, ScJointType type, int axis, const double *R0,
                  const double p0[3], double mass, const double com[3],
                  const double *inertia, double damping) {
-    int i = chain->n;
+    ScShape *S = &chain->shape;
+    const int i = S->n;
     if (i >= SC_MAX_JOINTS || axis < 0 || axis > 2) return -1;
-    chain->type[i] = type;
-    chain->axis[i] = axis;
-    chain->ortho[i][0] = (axis + 1) % 3;
-    chain->ortho[i][1] = (axis + 2) % 3;
+    S->type[i] = type;
+    S->axis[i] = axis;
+    S->ortho[i][0] = (axis + 1) % 3;
+    S->ortho[i][1] = (axis + 2) % 3;
     bool identity = true;
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++) {
@@ -81,21 +34,21 @@ int sc_add_joint(SerialChain *chain, ScJointType type, int axis, const double *R
             identity = identity && chain->R0[i][r][c] == (r == c);
         }
     bool zero_offset = true;
-    chain->com_at_origin[i] = true;
+    S->com_at_origin[i] = true;
     for (int k = 0; k < 3; k++) {
         chain->p0[i][k] = p0 ? p0[k] : 0.0;
         chain->com[i][k] = com ? com[k] : 0.0;
         zero_offset = zero_offset && chain->p0[i][k] == 0.0;
-        chain->com_at_origin[i] = chain->com_at_origin[i] && chain->com[i][k] == 0.0;
+        S->com_at_origin[i] = S->com_at_origin[i] && chain->com[i][k] == 0.0;
     }
-    chain->aligned[i] = type == SC_REVOLUTE && identity;
-    chain->still[i] = i == 0 || (chain->still[i - 1] && chain->type[i - 1] == SC_PRISMATIC);
-    chain->at_origin[i] = type == SC_REVOLUTE && zero_offset;
-    chain->point_mass[i] = true;
+    S->aligned[i] = type == SC_REVOLUTE && identity;
+    S->still[i] = i == 0 || (S->still[i - 1] && S->type[i - 1] == SC_PRISMATIC);
+    S->at_origin[i] = type == SC_REVOLUTE && zero_offset;
+    S->point_mass[i] = true;
     for (int r = 0; r < 3; r++)
         for (int c = 0; c < 3; c++) {
             chain->inertia[i][r][c] = inertia ? inertia[3 * r + c] : 0.0;
-            if (chain->inertia[i][r][c] != 0.0) chain->point_mass[i] = false;
+            if (chain->inertia[i][r][c] != 0.0) S->point_mass[i] = false;
         }
     chain->mass[i] = mass;
     chain->damping[i] = damping;
@@ -103,286 +56,61 @@ int sc_add_joint(SerialChain *chain, ScJointType type, int axis, const double *R
     const double zero[3] = {0, 0, 0};
     double e[3] = {0, 0, 0};
     e[axis] = 1.0;
-    link_wrench(chain, i, NULL, type == SC_REVOLUTE ? e : zero, type == SC_REVOLUTE ? zero : e,
-                chain->unit_f[i], chain->unit_nm[i]);
-    chain->n = i + 1;
+    ne_link_wrench(S, chain, i, NULL, type == SC_REVOLUTE ? e : zero, type == SC_REVOLUTE ? zero : e,
+                   chain->unit_f[i], chain->unit_nm[i]);
+    S->n = i + 1;
     return i;
 }
 
-void sc_kinematics(const SerialChain *restrict chain, SerialChainData *restrict data, const double *q) {
-    for (int i = 0; i < chain->n; i++) {
-        const double (*R0)[3] = chain->R0[i];
-        const double *p0 = chain->p0[i];
-        double (*R)[3] = data->R[i];
-        double *p = data->p[i];
-        const int ax = chain->axis[i], u = chain->ortho[i][0], v = chain->ortho[i][1];
-        if (chain->type[i] == SC_PRISMATIC) {
-            /* translation along the joint axis, expressed in the parent frame */
-            memcpy(R, R0, sizeof data->R[i]);
-            p[0] = p0[0] + R0[0][ax] * q[i]; p[1] = p0[1] + R0[1][ax] * q[i]; p[2] = p0[2] + R0[2][ax] * q[i];
-            continue;
-        }
-        /* R = R0 Rot(axis, q) only mixes the two columns orthogonal to the axis */
-        const double c = cos(q[i]), s = sin(q[i]);
-        data->cq[i] = c;
-        data->sq[i] = s;
-        if (chain->aligned[i]) {
-            R[ax][ax] = 1.0; R[ax][u] = 0.0; R[ax][v] = 0.0;
-            R[u][ax] = 0.0;  R[u][u] = c;    R[u][v] = -s;
-            R[v][ax] = 0.0;  R[v][u] = s;    R[v][v] = c;
-        } else {
-            for (int r = 0; r < 3; r++) {
-                R[r][ax] = R0[r][ax];
-                R[r][u] = c * R0[r][u] + s * R0[r][v];
-                R[r][v] = -s * R0[r][u] + c * R0[r][v];
-            }
-        }
-        p[0] = p0[0]; p[1] = p0[1]; p[2] = p0[2];
-    }
+bool sc_same_shape(const ScShape *a, const ScShape *b) {
+    if (a->n != b->n) return false;
+    for (int i = 0; i < a->n; i++)
+        if (a->type[i] != b->type[i] || a->axis[i] != b->axis[i] || a->ortho[i][0] != b->ortho[i][0] ||
+            a->ortho[i][1] != b->ortho[i][1] || a->point_mass[i] != b->point_mass[i] ||
+            a->com_at_origin[i] != b->com_at_origin[i] || a->aligned[i] != b->aligned[i] ||
+            a->at_origin[i] != b->at_origin[i] || a->still[i] != b->still[i])
+            return false;
+    return true;
 }
 
-/* out = R_i^T x: from the parent's frame into link i's. An aligned joint turns only
- * the components u, v orthogonal to its axis. out may be x. */
-SC_INLINE void rotate_in(const SerialChain *chain, const SerialChainData *data, int i, const double x[3],
-                         double out[3]) {
-    if (chain->aligned[i]) {
-        const int ax = chain->axis[i], u = chain->ortho[i][0], v = chain->ortho[i][1];
-        const double c = data->cq[i], s = data->sq[i];
-        const double xu = c * x[u] + s * x[v], xv = c * x[v] - s * x[u];
-        out[ax] = x[ax];
-        out[u] = xu;
-        out[v] = xv;
-    } else {
-        m3_tmul(&data->R[i][0][0], x, out);
-    }
-}
-
-/* out = R_i x: from link i's frame into the parent's. out may be x. */
-SC_INLINE void rotate_out(const SerialChain *chain, const SerialChainData *data, int i, const double x[3],
-                          double out[3]) {
-    if (chain->aligned[i]) {
-        const int ax = chain->axis[i], u = chain->ortho[i][0], v = chain->ortho[i][1];
-        const double c = data->cq[i], s = data->sq[i];
-        const double xu = c * x[u] - s * x[v], xv = s * x[u] + c * x[v];
-        out[ax] = x[ax];
-        out[u] = xu;
-        out[v] = xv;
-    } else {
-        m3_mul(&data->R[i][0][0], x, out);
-    }
-}
-
-/* (R_i x)[k]: one component of rotate_out. */
-SC_INLINE double rotated_component(const SerialChain *chain, const SerialChainData *data, int i,
-                                   const double x[3], int k) {
-    if (chain->aligned[i]) {
-        const int u = chain->ortho[i][0], v = chain->ortho[i][1];
-        if (k == u) return data->cq[i] * x[u] - data->sq[i] * x[v];
-        if (k == v) return data->sq[i] * x[u] + data->cq[i] * x[v];
-        return x[k];
-    }
-    return v3_dot(data->R[i][k], x);
-}
-
-/* The component of a force f or moment nm (link i's frame) that the joint of link i
- * takes up: the moment about a revolute axis, the force along a prismatic one. */
-SC_INLINE double joint_component(const SerialChain *chain, int i, const double f[3], const double nm[3]) {
-    return chain->type[i] == SC_REVOLUTE ? nm[chain->axis[i]] : f[chain->axis[i]];
-}
-
-/* The parent carries what link i needs: f_parent += R f, nm_parent += R nm + p x (R f). */
-static void pass_to_parent(const SerialChain *chain, const SerialChainData *data, int i,
-                              const double f[3], const double nm[3], double f_parent[3], double nm_parent[3]) {
-    double fc[3], nc[3];
-    rotate_out(chain, data, i, f, fc);
-    rotate_out(chain, data, i, nm, nc);
-    v3_add(f_parent, fc, f_parent);
-    v3_add(nm_parent, nc, nm_parent);
-    if (!chain->at_origin[i]) {
-        double pxf[3];
-        v3_cross(data->p[i], fc, pxf);
-        v3_add(nm_parent, pxf, nm_parent);
-    }
-}
-
-/* joint_component of the parent of link i for what link i hands on to it: only this
- * part of pass_to_parent, for a load whose backward pass ends at the parent */
-SC_INLINE double parent_component(const SerialChain *chain, const SerialChainData *data, int i,
-                                  const double f[3], const double nm[3]) {
-    const int parent = i - 1, k = chain->axis[parent];
-    if (chain->type[parent] == SC_PRISMATIC) return rotated_component(chain, data, i, f, k);
-    double load = rotated_component(chain, data, i, nm, k);
-    if (!chain->at_origin[i]) {
-        /* + (p x R f)[k] */
-        const int u = chain->ortho[parent][0], v = chain->ortho[parent][1];
-        const double *p = data->p[i];
-        double fc[3];
-        rotate_out(chain, data, i, f, fc);
-        load += p[u] * fc[v] - p[v] * fc[u];
-    }
-    return load;
-}
-
-/* One Newton-Euler sweep over the chain at the kinematics in data: tau = ID(q, qd, qdd)
- * with gravity base_acc; with_mass_matrix, the same sweep also gives the columns of
- * M, column j being ID(q, 0, e_j) without gravity and damping: it starts at link j
- * (the links before are at rest, link j's load is chain->unit_f, unit_nm), has no
- * velocity terms and ends at joint j, where only the joint's component counts. */
-static void ne_sweep(const SerialChain *restrict chain, SerialChainData *restrict data, const double *qd,
-                     const double *qdd, const double base_acc[3], double *tau, bool with_mass_matrix) {
-    const int n = chain->n;
-    /* column j: dw, a of the current link; force and moment on each link after j */
-    double dwM[SC_MAX_JOINTS][3], aM[SC_MAX_JOINTS][3];
-    double fM[SC_MAX_JOINTS][SC_MAX_JOINTS][3], nM[SC_MAX_JOINTS][SC_MAX_JOINTS][3];
-    double diagonal[SC_MAX_JOINTS];   /* the links after j's share of M[j][j] */
-
-    /* forward pass: velocities and accelerations from the base outwards */
-    for (int i = 0; i < n; i++) {
-        const int ax = chain->axis[i], u = chain->ortho[i][0], v = chain->ortho[i][1];
-        const bool revolute = chain->type[i] == SC_REVOLUTE;
-        double *w = data->w[i], *dw = data->dw[i], *a = data->a[i];
-
-        if (chain->still[i]) {
-            /* the parent does not turn (the base, or prismatic joints only): it only accelerates */
-            rotate_in(chain, data, i, i == 0 ? base_acc : data->a[i - 1], a);
-            w[0] = w[1] = w[2] = 0.0;
-            dw[0] = dw[1] = dw[2] = 0.0;
-            if (revolute) {
-                w[ax] = qd[i];
-                dw[ax] = qdd[i];
-            } else {
-                a[ax] += qdd[i];
-            }
-        } else {
-            /* the parent's motion at this link's origin, in this link's frame */
-            const double *wp = data->w[i - 1], *dwp = data->dw[i - 1], *ap = data->a[i - 1];
-            double t[3] = {ap[0], ap[1], ap[2]};
-            if (!chain->at_origin[i]) {
-                /* t = ap + dwp x p + wp x (wp x p) */
-                const double *p = data->p[i];
-                double u1[3], u2[3];
-                v3_cross(dwp, p, u1);
-                v3_cross2(wp, p, u2);
-                t[0] += u1[0] + u2[0]; t[1] += u1[1] + u2[1]; t[2] += u1[2] + u2[2];
-            }
-            rotate_in(chain, data, i, t, a);
-            rotate_in(chain, data, i, wp, w);
-            rotate_in(chain, data, i, dwp, dw);
-
-            /* joint motion along the unit axis e; w x e has w[v] at u and -w[u] at v */
-            if (revolute) {
-                /* dw += w x (qd e) + qdd e, then w += qd e */
-                dw[u] += qd[i] * w[v];
-                dw[v] -= qd[i] * w[u];
-                dw[ax] += qdd[i];
-                w[ax] += qd[i];
-            } else {
-                /* a += 2 w x (qd e) + qdd e: Coriolis and joint acceleration */
-                a[u] += 2.0 * qd[i] * w[v];
-                a[v] -= 2.0 * qd[i] * w[u];
-                a[ax] += qdd[i];
-            }
-        }
-        link_wrench(chain, i, w, dw, a, data->f[i], data->nm[i]);
-
-        if (!with_mass_matrix) continue;
-        /* columns j < i: carry dw and a over from link i-1 (dw = 0 while nothing turns) */
-        for (int j = 0; j < i; j++) {
-            if (chain->still[i]) {
-                rotate_in(chain, data, i, aM[j], aM[j]);
-                link_wrench(chain, i, NULL, NULL, aM[j], fM[i][j], nM[i][j]);
-                continue;
-            }
-            if (!chain->at_origin[i]) {
-                /* a += dw x p */
-                double t[3];
-                v3_cross(dwM[j], data->p[i], t);
-                v3_add(aM[j], t, aM[j]);
-            }
-            rotate_in(chain, data, i, aM[j], aM[j]);
-            rotate_in(chain, data, i, dwM[j], dwM[j]);
-            link_wrench(chain, i, NULL, dwM[j], aM[j], fM[i][j], nM[i][j]);
-        }
-        /* column i starts with a unit acceleration of joint i (its load there is unit_f, unit_nm) */
-        if (i + 1 == n) continue;
-        dwM[i][0] = dwM[i][1] = dwM[i][2] = 0.0;
-        aM[i][0] = aM[i][1] = aM[i][2] = 0.0;
-        if (revolute) dwM[i][ax] = 1.0;
-        else aM[i][ax] = 1.0;
-    }
-
-    /* backward pass: project on the joint axis, then hand the load on to the parent */
-    double root_share = 0.0;   /* the links after the root: their load on the root's joint */
-    for (int i = n - 1; i >= 0; i--) {
-        tau[i] = joint_component(chain, i, data->f[i], data->nm[i]) + (i == 0 ? root_share : 0.0) +
-                 chain->damping[i] * qd[i];
-        if (with_mass_matrix) {
-            for (int j = 0; j < i; j++) {
-                data->M[i][j] = joint_component(chain, i, fM[i][j], nM[i][j]);
-                data->M[j][i] = data->M[i][j];
-            }
-            data->M[i][i] = joint_component(chain, i, chain->unit_f[i], chain->unit_nm[i]) +
-                            (i + 1 < n ? diagonal[i] : 0.0);
-        }
-        if (i == 0) break;
-        /* nothing is left to carry the root's load: only its joint component counts */
-        if (i == 1) root_share = parent_component(chain, data, 1, data->f[1], data->nm[1]);
-        else pass_to_parent(chain, data, i, data->f[i], data->nm[i], data->f[i - 1], data->nm[i - 1]);
-        if (with_mass_matrix) {
-            for (int j = 0; j < i - 1; j++)
-                pass_to_parent(chain, data, i, fM[i][j], nM[i][j], fM[i - 1][j], nM[i - 1][j]);
-            /* column i-1 ends at its own joint */
-            diagonal[i - 1] = parent_component(chain, data, i, fM[i][i - 1], nM[i][i - 1]);
-        }
-    }
+void sc_kinematics(const SerialChain *chain, SerialChainData *data, const double *q) {
+    ne_kinematics(&chain->shape, chain, data, q);
 }
 
 void sc_inverse_dynamics(const SerialChain *chain, SerialChainData *data, const double *q,
                          const double *qd, const double *qdd, double *tau) {
-    const double base_acc[3] = {-chain->gravity[0], -chain->gravity[1], -chain->gravity[2]};
-    sc_kinematics(chain, data, q);
-    ne_sweep(chain, data, qd, qdd, base_acc, tau, false);
+    ne_kinematics(&chain->shape, chain, data, q);
+    ne_sweep(&chain->shape, chain, data, qd, qdd, chain->base_acc, tau, false);
 }
 
 void sc_bias(const SerialChain *chain, SerialChainData *data, const double *qd) {
-    const double base_acc[3] = {-chain->gravity[0], -chain->gravity[1], -chain->gravity[2]};
     static const double zero[SC_MAX_JOINTS] = {0};
-    ne_sweep(chain, data, qd, zero, base_acc, data->bias, false);
+    ne_sweep(&chain->shape, chain, data, qd, zero, chain->base_acc, data->bias, false);
 }
 
 void sc_mass_matrix(const SerialChain *chain, SerialChainData *data) {
     static const double zero[SC_MAX_JOINTS] = {0}, no_gravity[3] = {0, 0, 0};
     double tau[SC_MAX_JOINTS];
-    ne_sweep(chain, data, zero, zero, no_gravity, tau, true);
+    ne_sweep(&chain->shape, chain, data, zero, zero, no_gravity, tau, true);
 }
 
 bool sc_forward_dynamics(const SerialChain *chain, SerialChainData *data, const double *q,
                          const double *qd, const double *tau, double *qdd) {
-    const int n = chain->n;
-    const double base_acc[3] = {-chain->gravity[0], -chain->gravity[1], -chain->gravity[2]};
-    static const double zero[SC_MAX_JOINTS] = {0};
-    double rhs[SC_MAX_JOINTS];
-    sc_kinematics(chain, data, q);
-    /* one sweep: the bias ID(q, qd, 0) and the columns ID(q, 0, e_j) of M */
-    ne_sweep(chain, data, qd, zero, base_acc, data->bias, true);
-    if (!spd_factor(n, SC_MAX_JOINTS, &data->M[0][0], &data->L[0][0])) return false;
-    for (int i = 0; i < n; i++) rhs[i] = tau[i] - data->bias[i];
-    spd_solve(n, SC_MAX_JOINTS, &data->L[0][0], rhs, qdd);
-    return true;
+    return ne_forward_dynamics(&chain->shape, chain, data, q, qd, tau, qdd);
 }
 
 void sc_point_position(const SerialChain *chain, const SerialChainData *data, int link,
                        const double point[3], double out[3]) {
     double x[3] = {point[0], point[1], point[2]};
     for (int k = link; k >= 0; k--) {
-        rotate_out(chain, data, k, x, x);
+        ne_rotate_out(&chain->shape, data, k, x, x);
         v3_add(x, data->p[k], x);
     }
     out[0] = x[0]; out[1] = x[1]; out[2] = x[2];
 }
 
 double sc_energy(const SerialChain *chain, const SerialChainData *data, const double *qd) {
-    const int n = chain->n;
+    const int n = chain->shape.n;
     double kinetic = 0.0, potential = 0.0;
     for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++) kinetic += 0.5 * qd[i] * data->M[i][j] * qd[j];

@@ -20,10 +20,24 @@
 
 typedef enum { SC_PRISMATIC = 0, SC_REVOLUTE = 1 } ScJointType;
 
+/* What the algorithms branch on: the joint types and axes and which terms vanish.
+ * sc_add_joint derives it from the joint data, so two chains with equal shapes run the
+ * same operations; a constant shape lets the compiler drop every branch on it (see
+ * serial_chain_recursion.h). */
 typedef struct {
     int n;                                   /* number of joints = number of links */
     ScJointType type[SC_MAX_JOINTS];
     int axis[SC_MAX_JOINTS];                 /* 0, 1, 2: x, y, z of the link frame */
+    int ortho[SC_MAX_JOINTS][2];             /* the other two axes, (axis + 1) % 3 and (axis + 2) % 3 */
+    bool point_mass[SC_MAX_JOINTS];          /* inertia is zero: skip the rotational terms */
+    bool com_at_origin[SC_MAX_JOINTS];       /* com is zero: the link's force acts at its origin */
+    bool aligned[SC_MAX_JOINTS];             /* revolute with R0 = 1: R = Rot(axis, q) */
+    bool at_origin[SC_MAX_JOINTS];           /* revolute with p0 = 0: p = 0, the parent's origin */
+    bool still[SC_MAX_JOINTS];               /* joints 0 .. i-1 are prismatic: the parent does not turn */
+} ScShape;
+
+typedef struct {
+    ScShape shape;
     double R0[SC_MAX_JOINTS][3][3];          /* fixed rotation: parent frame <- joint frame */
     double p0[SC_MAX_JOINTS][3];             /* fixed offset of the joint frame, in the parent frame */
     double mass[SC_MAX_JOINTS];
@@ -31,13 +45,7 @@ typedef struct {
     double inertia[SC_MAX_JOINTS][3][3];     /* rotational inertia about the com, link frame */
     double damping[SC_MAX_JOINTS];           /* viscous friction coefficient of each joint */
     double gravity[3];                       /* gravitational acceleration, base frame */
-    /* structure, derived by sc_add_joint so that the algorithms skip what is zero */
-    int ortho[SC_MAX_JOINTS][2];             /* the other two axes, (axis + 1) % 3 and (axis + 2) % 3 */
-    bool point_mass[SC_MAX_JOINTS];          /* inertia is zero: skip the rotational terms */
-    bool com_at_origin[SC_MAX_JOINTS];       /* com is zero: the link's force acts at its origin */
-    bool aligned[SC_MAX_JOINTS];             /* revolute with R0 = 1: R = Rot(axis, q) */
-    bool at_origin[SC_MAX_JOINTS];           /* revolute with p0 = 0: p = 0, the parent's origin */
-    bool still[SC_MAX_JOINTS];               /* joints 0 .. i-1 are prismatic: the parent does not turn */
+    double base_acc[3];                      /* -gravity: the base's acceleration in Newton-Euler */
     double unit_f[SC_MAX_JOINTS][3];         /* force and moment on link i at rest for qdd_i = 1 */
     double unit_nm[SC_MAX_JOINTS][3];        /* (no gravity): where column i of M starts */
 } SerialChain;
@@ -69,6 +77,9 @@ void sc_init(SerialChain *chain, const double gravity[3]);
 int sc_add_joint(SerialChain *chain, ScJointType type, int axis, const double *R0,
                  const double p0[3], double mass, const double com[3],
                  const double *inertia, double damping);
+
+/* Whether two chains have the same shape (see ScShape). */
+bool sc_same_shape(const ScShape *a, const ScShape *b);
 
 /* Joint transforms at configuration q into data->R, data->p. */
 void sc_kinematics(const SerialChain *chain, SerialChainData *data, const double *q);

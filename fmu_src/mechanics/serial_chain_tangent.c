@@ -28,9 +28,9 @@ static void rotate_in(const SerialChain *chain, const SerialChainData *data, int
     const double *R = &data->R[i][0][0];
     m3_tmul(R, v, out);
     m3_tmul(R, tv, tout);
-    if (chain->type[i] == SC_REVOLUTE) {
+    if (chain->shape.type[i] == SC_REVOLUTE) {
         double x[3];
-        cross_axis(out, chain->axis[i], x);
+        cross_axis(out, chain->shape.axis[i], x);
         v3_axpy(dq[i], x, tout);
     }
 }
@@ -40,9 +40,9 @@ static void rotate_out(const SerialChain *chain, const SerialChainData *data, in
                        const double v[3], const double tv[3], double out[3], double tout[3]) {
     const double *R = &data->R[i][0][0];
     double t[3] = {tv[0], tv[1], tv[2]};
-    if (chain->type[i] == SC_REVOLUTE) {
+    if (chain->shape.type[i] == SC_REVOLUTE) {
         double x[3];
-        cross_axis(v, chain->axis[i], x);   /* v x e = -(e x v) */
+        cross_axis(v, chain->shape.axis[i], x);   /* v x e = -(e x v) */
         v3_axpy(-dq[i], x, t);
     }
     m3_mul(R, v, out);
@@ -52,15 +52,15 @@ static void rotate_out(const SerialChain *chain, const SerialChainData *data, in
 /* tangent of the joint origin p_i in the parent frame */
 static void origin_tangent(const SerialChain *chain, const SerialChainData *data, int i, const double *dq,
                            double dp[3]) {
-    const int ax = chain->axis[i];
+    const int ax = chain->shape.axis[i];
     for (int r = 0; r < 3; r++)
-        dp[r] = chain->type[i] == SC_PRISMATIC ? data->R[i][r][ax] * dq[i] : 0.0;
+        dp[r] = chain->shape.type[i] == SC_PRISMATIC ? data->R[i][r][ax] * dq[i] : 0.0;
 }
 
 void sc_inverse_dynamics_tangent(const SerialChain *chain, const SerialChainData *data, const double *qd,
                                  const double *qdd, const double *dq, const double *dqd, const double *dqdd,
                                  bool with_gravity, double *tau, double *dtau) {
-    const int n = chain->n;
+    const int n = chain->shape.n;
     double f[SC_MAX_JOINTS][3], nm[SC_MAX_JOINTS][3], tf[SC_MAX_JOINTS][3], tn[SC_MAX_JOINTS][3];
     double wp[3] = {0, 0, 0}, dwp[3] = {0, 0, 0}, ap[3] = {0, 0, 0};
     double twp[3] = {0, 0, 0}, tdwp[3] = {0, 0, 0}, tap[3] = {0, 0, 0};
@@ -69,8 +69,8 @@ void sc_inverse_dynamics_tangent(const SerialChain *chain, const SerialChainData
 
     /* forward pass */
     for (int i = 0; i < n; i++) {
-        const int ax = chain->axis[i];
-        const bool revolute = chain->type[i] == SC_REVOLUTE;
+        const int ax = chain->shape.axis[i];
+        const bool revolute = chain->shape.type[i] == SC_REVOLUTE;
         const double *p = data->p[i];
         double dp[3], t[3], dt[3], u[3], a[3], ta[3], w[3], tw[3], dw[3], tdw[3];
         origin_tangent(chain, data, i, dq, dp);
@@ -134,7 +134,7 @@ void sc_inverse_dynamics_tangent(const SerialChain *chain, const SerialChainData
         v3_scale(chain->mass[i], tac, tf[i]);
         v3_cross(c, f[i], nm[i]);
         v3_cross(c, tf[i], tn[i]);
-        if (!chain->point_mass[i]) {
+        if (!chain->shape.point_mass[i]) {
             const double *I = &chain->inertia[i][0][0];
             double Iw[3], Itw[3];
             m3_mul(I, w, Iw);
@@ -166,8 +166,8 @@ void sc_inverse_dynamics_tangent(const SerialChain *chain, const SerialChainData
             v3_cross(dp, fc, u); v3_axpy(1.0, u, tn[i]);
             v3_cross(data->p[j], tfc, u); v3_axpy(1.0, u, tn[i]);
         }
-        const int ax = chain->axis[i];
-        const bool revolute = chain->type[i] == SC_REVOLUTE;
+        const int ax = chain->shape.axis[i];
+        const bool revolute = chain->shape.type[i] == SC_REVOLUTE;
         tau[i] = (revolute ? nm[i][ax] : f[i][ax]) + chain->damping[i] * qd[i];
         dtau[i] = (revolute ? tn[i][ax] : tf[i][ax]) + chain->damping[i] * dqd[i];
     }
@@ -191,7 +191,7 @@ void sc_forward_dynamics_tangent(const SerialChain *chain, const SerialChainData
                                  const double *qdd, const double *dq, const double *dqd, const double *dtau,
                                  double *dqdd) {
     /* M dqdd + dID(q, qd, qdd; dq, dqd, 0) = dtau, with M factored by sc_forward_dynamics */
-    const int n = chain->n;
+    const int n = chain->shape.n;
     const double zero[SC_MAX_JOINTS] = {0};
     double tau[SC_MAX_JOINTS], did[SC_MAX_JOINTS], rhs[SC_MAX_JOINTS];
     sc_inverse_dynamics_tangent(chain, data, qd, qdd, dq, dqd, zero, true, tau, did);
@@ -203,7 +203,7 @@ double sc_energy_tangent(const SerialChain *chain, const SerialChainData *data, 
                          const double *dq, const double *dqd) {
     /* dE = qd' M dqd + 1/2 qd' (dM qd) + G' dq: dM qd is the tangent of M(q) a at a = qd,
      * and G = ID(q, 0, 0), the gradient of the potential energy */
-    const int n = chain->n;
+    const int n = chain->shape.n;
     const double zero[SC_MAX_JOINTS] = {0};
     double Ma[SC_MAX_JOINTS], dMa[SC_MAX_JOINTS], G[SC_MAX_JOINTS], dG[SC_MAX_JOINTS];
     SerialChain no_damping = *chain;

@@ -6,9 +6,15 @@
 #define EXPORT __attribute__((visibility("default")))
 
 /* params: m1 m2 l g fp fa */
-static void cartpole(const double *params, SerialChain *chain) {
+static ForwardDynamics cartpole(const double *params, SerialChain *chain) {
     const CartPoleParameters p = {params[0], params[1], params[2], params[3], params[4], params[5]};
-    cartpole_build_chain(&p, chain);
+    return cartpole_build_chain(&p, chain);
+}
+
+/* 1 when the chain of these parameters runs the version compiled for the cart-pole's shape */
+EXPORT int shim_cartpole_has_compiled_shape(const double *params) {
+    SerialChain chain;
+    return cartpole(params, &chain) == cartpole_forward_dynamics;
 }
 
 EXPORT void shim_cartpole_inverse_dynamics(const double *params, const double *q, const double *qd,
@@ -19,14 +25,15 @@ EXPORT void shim_cartpole_inverse_dynamics(const double *params, const double *q
     sc_inverse_dynamics(&chain, &data, q, qd, qdd, tau);
 }
 
-/* M (row-major 2x2), bias = C + f, and qdd = M^-1 (tau - bias); returns 0 when M is not SPD */
+/* M (row-major 2x2), bias = C + f, and qdd = M^-1 (tau - bias), by the forward dynamics
+ * the FMU uses, or with any_shape by sc_forward_dynamics; returns 0 when M is not SPD */
 EXPORT int shim_cartpole_forward_dynamics(const double *params, const double *q, const double *qd,
                                           const double *tau, double *M, double *bias, double *qdd,
-                                          double *energy) {
+                                          double *energy, int any_shape) {
     SerialChain chain;
     SerialChainData data;
-    cartpole(params, &chain);
-    if (!sc_forward_dynamics(&chain, &data, q, qd, tau, qdd)) return 0;
+    const ForwardDynamics forward_dynamics = cartpole(params, &chain);
+    if (!(any_shape ? sc_forward_dynamics : forward_dynamics)(&chain, &data, q, qd, tau, qdd)) return 0;
     for (int i = 0; i < 2; i++) {
         bias[i] = data.bias[i];
         for (int j = 0; j < 2; j++) M[2 * i + j] = data.M[i][j];
