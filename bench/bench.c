@@ -127,7 +127,7 @@ static void eval_closed_form(Context *ctx, const double x[N_STATES], double qdd[
 
 static void eval_newton_euler(Context *ctx, const double x[N_STATES], double qdd[2]) {
     static const double tau[2] = {0.0, 0.0};
-    if (!cartpole_forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
+    if (!cartpole_algorithms.forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
 }
 
 static void eval_newton_euler_any_shape(Context *ctx, const double x[N_STATES], double qdd[2]) {
@@ -159,7 +159,7 @@ static const Variant variants[] = {
 static void context_init(Context *ctx) {
     const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01};   /* SPEC's defaults */
     ctx->parameters = (CfParameters){p.m1, p.m2, p.l, p.g, p.fp, p.fa};
-    if (cartpole_build_chain(&p, &ctx->chain) != cartpole_forward_dynamics) {
+    if (cartpole_build_chain(&p, &ctx->chain) != &cartpole_algorithms) {
         fprintf(stderr, "bench: the cart-pole chain does not have the cart-pole's shape\n");
         exit(2);
     }

@@ -54,6 +54,7 @@ PARAMETERS = ("m1", "m2", "l", "g", "fp", "fa")
 STATES = ("q1", "q2", "qd1", "qd2")
 DEFAULTS = {"m1": 1.0, "m2": 0.5, "l": 0.5, "g": 9.81, "fp": 0.1, "fa": 0.01,
             "q1": 0.0, "q2": math.pi, "qd1": 0.0, "qd2": 0.0}
+TASKS_PER_WORKER = 4    # default batching: enough tasks to balance the load, few enough to be cheap
 CATCH_ANGLE = 0.02      # rad: |wrap(q2)| below this counts as upright (as examples/cosim.py)
 CATCH_RATE = 0.05       # rad/s: |qd2| below this counts as still
 RESULT_FIELDS = ("success", "error", "final_q1", "final_q2", "final_qd1", "final_qd2", "final_E", "swing_up_time")
@@ -309,10 +310,11 @@ def _run_on_worker(plugin_name: str, first: int, cases: list[dict[str, float]], 
 def run_distributed(cases: list[dict[str, float]], settings: Settings = Settings(), client=None,
                     scheduler: str | None = None, workers: int | None = None,
                     plant_fmu: Path | str = PLANT_FMU, controller_fmu: Path | str = CONTROLLER_FMU,
-                    progress: bool = True, batch: int = 1) -> list[dict]:
+                    progress: bool = True, batch: int | None = None) -> list[dict]:
     """All cases on dask.distributed: the given client, the cluster at `scheduler`, or a
     LocalCluster of `workers` processes (default: one per core), one thread each.
-    batch: cases per task (more saves scheduling overhead when runs are short)."""
+    batch: cases per task; by default about TASKS_PER_WORKER tasks per worker, since a
+    single run (tens of ms) is too short a task to be worth its scheduling."""
     import cloudpickle
     from distributed import Client, LocalCluster
     from distributed import progress as progress_bar
@@ -331,6 +333,9 @@ def run_distributed(cases: list[dict[str, float]], settings: Settings = Settings
         plugin = FmuPlugin({"plant.fmu": Path(plant_fmu).read_bytes(),
                             "controller.fmu": Path(controller_fmu).read_bytes()})
         client.register_plugin(plugin, name=plugin.name)
+        if batch is None:
+            workers_now = max(1, len(client.scheduler_info().get("workers", {})))
+            batch = math.ceil(len(cases) / (TASKS_PER_WORKER * workers_now))
         batch = max(1, batch)
         futures = [client.submit(_run_on_worker, plugin.name, k, cases[k:k + batch], settings, pure=False)
                    for k in range(0, len(cases), batch)]
@@ -426,7 +431,8 @@ def main(argv: list[str] | None = None) -> int:
     where.add_argument("--scheduler", help="address of an existing dask scheduler, e.g. tcp://host:8786")
     where.add_argument("--serial", action="store_true", help="run in this process, without dask")
     parser.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core)")
-    parser.add_argument("--batch", type=int, default=1, help="cases per dask task (default 1)")
+    parser.add_argument("--batch", type=int, default=None,
+                        help=f"cases per dask task (default: about {TASKS_PER_WORKER} tasks per worker)")
     parser.add_argument("--out", default=str(ROOT / "out" / "sweep.csv"))
     parser.add_argument("--plot", default=str(ROOT / "out" / "sweep.png"))
     args = parser.parse_args(argv)

@@ -244,14 +244,37 @@ def fmpy_end_to_end(fmu_path: Path, repeats: int) -> list[dict]:
 # ---------------------------------------------------------------------------
 
 
+# one process of the plain process pool that gives the machine's own parallel speed-up
+_pool_simulator = None
+
+
+def _pool_init(plant_fmu: str, controller_fmu: str) -> None:
+    global _pool_simulator
+    import sweep
+
+    _pool_simulator = sweep.Simulator(plant_fmu, controller_fmu)
+
+
+def _pool_run(cases: list, settings) -> list:
+    return [_pool_simulator.run(case, settings) for case in cases]
+
+
+def _pool_wait(seconds: float) -> None:
+    time.sleep(seconds)
+
+
 def sweep_throughput(cases_count: int, workers: int = 2, rounds: int = 3) -> dict | None:
-    """Simulations per second of the same closed-loop cases, serial and on a LocalCluster,
-    in alternating rounds (best of each): a load that comes and goes hits both."""
+    """Simulations per second of the same closed-loop cases: serial, on a LocalCluster, and
+    on a plain process pool (no dask, the cases split evenly, no scheduling): the speed-up
+    this machine gives two busy processes at all, so that dask's share of the loss shows.
+    Alternating rounds, best of each: a load that comes and goes hits all three."""
     try:
         import distributed  # noqa: F401
     except ImportError:
         say("dask.distributed is not installed: no sweep throughput")
         return None
+    import multiprocessing
+
     sys.path.insert(0, str(ROOT / "examples"))
     import sweep
     from distributed import Client, LocalCluster
@@ -263,30 +286,41 @@ def sweep_throughput(cases_count: int, workers: int = 2, rounds: int = 3) -> dic
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0")
     client = Client(cluster)
     startup = time.perf_counter() - t0
-    load = os.getloadavg()[0]   # other processes' load: it slows the parallel run first
-    serial_walls, parallel_walls, same = [], [], True
+    pool = multiprocessing.get_context("spawn").Pool(workers, _pool_init,
+                                                    (str(sweep.PLANT_FMU), str(sweep.CONTROLLER_FMU)))
+    load = os.getloadavg()[0]   # other processes' load: it slows the parallel runs first
+    walls: dict[str, list[float]] = {"serial": [], "dask": [], "pool": []}
+    same = True
     try:
-        # warm up: the plugin ships the FMUs, each worker extracts and instantiates them once
+        # warm up: the plugin ships the FMUs, each worker extracts and instantiates them once;
+        # the pool's processes do the same in their initializer
         sweep.run_distributed(cases[:2 * workers], settings, client=client, progress=False)
+        pool.map(_pool_wait, [1.0] * workers, chunksize=1)
         for _ in range(rounds):
             t0 = time.perf_counter()
             serial = sweep.run_serial(cases, settings)
-            serial_walls.append(time.perf_counter() - t0)
+            walls["serial"].append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             parallel = sweep.run_distributed(cases, settings, client=client, progress=False)
-            parallel_walls.append(time.perf_counter() - t0)
+            walls["dask"].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            pool.starmap(_pool_run, [(cases[k::workers], settings) for k in range(workers)], chunksize=1)
+            walls["pool"].append(time.perf_counter() - t0)
             same = same and all(_same_row(a, b) for a, b in zip(serial, parallel))
     finally:
+        pool.terminate()
         client.close()
         cluster.close()
     # best of the rounds: other processes only ever slow a round down
-    serial_wall, parallel_wall = min(serial_walls), min(parallel_walls)
+    best = {k: min(v) for k, v in walls.items()}
     result = {"cases": len(cases), "rounds": rounds, "loop": "closed", "stop_time": settings.stop_time,
-              "step": settings.step, "serial_per_s": len(cases) / serial_wall, "workers": workers,
-              "parallel_per_s": len(cases) / parallel_wall, "speedup": serial_wall / parallel_wall,
+              "step": settings.step, "serial_per_s": len(cases) / best["serial"], "workers": workers,
+              "parallel_per_s": len(cases) / best["dask"], "speedup": best["serial"] / best["dask"],
+              "pool_per_s": len(cases) / best["pool"], "pool_speedup": best["serial"] / best["pool"],
               "cluster_startup_s": startup, "identical_results": same, "load_average": load}
-    say(f"sweep: {result['serial_per_s']:.2f}/s serial, {result['parallel_per_s']:.2f}/s on {workers} workers "
-        f"({result['speedup']:.2f}x), identical: {same}")
+    say(f"sweep: {result['serial_per_s']:.2f}/s serial, {result['parallel_per_s']:.2f}/s on {workers} dask workers "
+        f"({result['speedup']:.2f}x), {result['pool_per_s']:.2f}/s on {workers} plain processes "
+        f"({result['pool_speedup']:.2f}x), identical: {same}")
     return result
 
 
@@ -401,10 +435,15 @@ def markdown(r: dict) -> str:
                   "speed-up |", "|---|---:|---:|",
                   f"| serial (one process) | {s['serial_per_s']:.2f} | 1.00 |",
                   f"| dask LocalCluster, {s['workers']} worker processes | {s['parallel_per_s']:.2f} | "
-                  f"{s['speedup']:.2f} |",
-                  "", f"The distributed results are {'identical to' if s['identical_results'] else 'NOT identical to'} "
+                  f"{s['speedup']:.2f} |"]
+        if "pool_speedup" in s:
+            lines.append(f"| for comparison: {s['workers']} plain processes, no dask, the cases split evenly | "
+                         f"{s['pool_per_s']:.2f} | {s['pool_speedup']:.2f} |")
+        lines += ["", f"The distributed results are {'identical to' if s['identical_results'] else 'NOT identical to'} "
                   f"the serial ones. Cluster start-up ({s['cluster_startup_s']:.1f} s) and a warm-up run (the "
-                  "workers' one-time FMU extraction and instantiation) are not included; one case per task. "
+                  "workers' one-time FMU extraction and instantiation) are not included; the sweep's default "
+                  "batching (about 4 tasks per worker). The plain processes show what this machine gives two busy "
+                  "processes at all; the gap to them is dask's own cost. "
                   f"Load average when the sweep started: {s['load_average']:.1f} (on {r['machine']['cores']} cores, "
                   "other processes take cores from the workers first).", ""]
     return "\n".join(lines)

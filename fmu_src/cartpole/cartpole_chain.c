@@ -21,9 +21,9 @@ static const ScShape cartpole_shape = {
     .still = {true, true},
 };
 
-SC_DEFINE_FORWARD_DYNAMICS(cartpole_forward_dynamics, cartpole_shape)
+SC_DEFINE_ALGORITHMS(cartpole, cartpole_shape);
 
-ForwardDynamics cartpole_build_chain(const CartPoleParameters *p, SerialChain *chain) {
+const ScAlgorithms *cartpole_build_chain(const CartPoleParameters *p, SerialChain *chain) {
     /* 0R1: rotation about x0 by +90 degrees, so the rail y1 is z0 and x1 = x0 is up */
     static const double R01[3][3] = {{1, 0, 0}, {0, 0, -1}, {0, 1, 0}};
     const double gravity[3] = {-p->g, 0.0, 0.0};
@@ -32,5 +32,5 @@ ForwardDynamics cartpole_build_chain(const CartPoleParameters *p, SerialChain *c
     sc_init(chain, gravity);
     sc_add_joint(chain, SC_PRISMATIC, AXIS_Y, &R01[0][0], NULL, p->m1, NULL, NULL, p->fp);
     sc_add_joint(chain, SC_REVOLUTE, AXIS_Z, NULL, NULL, p->m2, tip, NULL, p->fa);
-    return sc_same_shape(&chain->shape, &cartpole_shape) ? cartpole_forward_dynamics : sc_forward_dynamics;
+    return sc_same_shape(&chain->shape, &cartpole_shape) ? &cartpole_algorithms : &sc_any_shape;
 }

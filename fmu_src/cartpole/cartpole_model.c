@@ -9,7 +9,7 @@
 typedef struct {
     SerialChain chain;
     SerialChainData data;
-    ForwardDynamics forward_dynamics;   /* the one compiled for the chain's shape */
+    const ScAlgorithms *algorithms;   /* those compiled for the chain's shape */
 } CartPoleWorkspace;
 
 const size_t model_workspace_size = sizeof(CartPoleWorkspace);
@@ -52,7 +52,7 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     if (!ok) return false;
 
     const CartPoleParameters p = {r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa]};
-    w->forward_dynamics = cartpole_build_chain(&p, &w->chain);
+    w->algorithms = cartpole_build_chain(&p, &w->chain);
     return true;
 }
 
@@ -64,14 +64,14 @@ bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
     const double tau[2] = {r[VR_tau1], r[VR_tau2]};
     double qdd[2];
 
-    if (!w->forward_dynamics(&w->chain, &w->data, q, qd, tau, qdd)) {
+    if (!w->algorithms->forward_dynamics(&w->chain, &w->data, q, qd, tau, qdd)) {
         fmu_log_error(log, "the mass matrix is not positive definite at q2 = %g", q[1]);
         return false;
     }
     double tip[3];
     const double tip_in_pole[3] = {r[VR_l], 0.0, 0.0};
-    sc_point_position(&w->chain, &w->data, 1, tip_in_pole, tip);
-    const double energy = sc_energy(&w->chain, &w->data, qd);
+    w->algorithms->point_position(&w->chain, &w->data, 1, tip_in_pole, tip);
+    const double energy = w->algorithms->energy(&w->chain, &w->data, qd);
 
     /* huge but finite states can still overflow: say so, and keep the last good values */
     if (!isfinite(qdd[0]) || !isfinite(qdd[1]) || !isfinite(energy) || !isfinite(tip[0]) || !isfinite(tip[2])) {

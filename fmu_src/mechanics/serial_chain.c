@@ -2,11 +2,9 @@
  * Newton-Euler algorithms of serial_chain_recursion.h with the shape read at run time. */
 #include "serial_chain.h"
 
-#include <math.h>
 #include <string.h>
 
 #include "serial_chain_recursion.h"
-#include "vec3.h"
 
 void sc_init(SerialChain *chain, const double gravity[3]) {
     memset(chain, 0, sizeof *chain);
@@ -101,23 +99,11 @@ bool sc_forward_dynamics(const SerialChain *chain, SerialChainData *data, const 
 
 void sc_point_position(const SerialChain *chain, const SerialChainData *data, int link,
                        const double point[3], double out[3]) {
-    double x[3] = {point[0], point[1], point[2]};
-    for (int k = link; k >= 0; k--) {
-        ne_rotate_out(&chain->shape, data, k, x, x);
-        v3_add(x, data->p[k], x);
-    }
-    out[0] = x[0]; out[1] = x[1]; out[2] = x[2];
+    ne_point_position(&chain->shape, data, link, point, out);
 }
 
 double sc_energy(const SerialChain *chain, const SerialChainData *data, const double *qd) {
-    const int n = chain->shape.n;
-    double kinetic = 0.0, potential = 0.0;
-    for (int i = 0; i < n; i++)
-        for (int j = 0; j < n; j++) kinetic += 0.5 * qd[i] * data->M[i][j] * qd[j];
-    for (int i = 0; i < n; i++) {
-        double c[3];
-        sc_point_position(chain, data, i, chain->com[i], c);
-        potential -= chain->mass[i] * v3_dot(chain->gravity, c);
-    }
-    return kinetic + potential;
+    return ne_energy(&chain->shape, chain, data, qd);
 }
+
+const ScAlgorithms sc_any_shape = {sc_forward_dynamics, sc_point_position, sc_energy};

@@ -78,6 +78,20 @@ int sc_add_joint(SerialChain *chain, ScJointType type, int axis, const double *R
                  const double p0[3], double mass, const double com[3],
                  const double *inertia, double damping);
 
+/* The algorithms whose work depends on the chain's shape, as one set: sc_any_shape serves
+ * every chain; a set compiled for one constant shape (SC_DEFINE_ALGORITHMS, in
+ * serial_chain_recursion.h) gives the same numbers without the branches on the shape. */
+typedef struct {
+    bool (*forward_dynamics)(const SerialChain *chain, SerialChainData *data, const double *q, const double *qd,
+                             const double *tau, double *qdd);
+    void (*point_position)(const SerialChain *chain, const SerialChainData *data, int link, const double point[3],
+                           double out[3]);
+    double (*energy)(const SerialChain *chain, const SerialChainData *data, const double *qd);
+} ScAlgorithms;
+
+/* sc_forward_dynamics, sc_point_position, sc_energy */
+extern const ScAlgorithms sc_any_shape;
+
 /* Whether two chains have the same shape (see ScShape). */
 bool sc_same_shape(const ScShape *a, const ScShape *b);
 

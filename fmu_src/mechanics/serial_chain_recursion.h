@@ -5,7 +5,7 @@
  * moment from the parent).
  *
  * serial_chain.c compiles it once for any chain, reading S at run time. A model whose
- * shape is fixed compiles it again with S a constant (SC_DEFINE_FORWARD_DYNAMICS):
+ * shape is fixed compiles it again with S a constant (SC_DEFINE_ALGORITHMS):
  * the loops then unroll, every test of S folds away and the unit axes become constant
  * indices, which is what a hand-written version would do, from the same source.
  *
@@ -315,13 +315,49 @@ SC_INLINE bool ne_forward_dynamics(const ScShape *S, const SerialChain *restrict
     return true;
 }
 
-/* Defines `bool NAME(chain, data, q, qd, tau, qdd)`: sc_forward_dynamics compiled for the
- * constant shape SHAPE (a static const ScShape). Call it only for chains of that shape
- * (sc_same_shape); for them it returns the same numbers as sc_forward_dynamics. */
-#define SC_DEFINE_FORWARD_DYNAMICS(NAME, SHAPE)                                                          \
-    bool NAME(const SerialChain *chain, SerialChainData *data, const double *q, const double *qd,       \
-              const double *tau, double *qdd) {                                                         \
-        return ne_forward_dynamics(&(SHAPE), chain, data, q, qd, tau, qdd);                             \
+/* Position of a point given in link `link`'s frame, in the base frame. */
+SC_INLINE void ne_point_position(const ScShape *S, const SerialChainData *data, int link, const double point[3],
+                                 double out[3]) {
+    double x[3] = {point[0], point[1], point[2]};
+    for (int k = link; k >= 0; k--) {
+        ne_rotate_out(S, data, k, x, x);
+        v3_add(x, data->p[k], x);
     }
+    out[0] = x[0]; out[1] = x[1]; out[2] = x[2];
+}
+
+/* Kinetic plus potential energy (zero at the base origin), from data->M and the kinematics. */
+SC_INLINE double ne_energy(const ScShape *S, const SerialChain *chain, const SerialChainData *data,
+                           const double *qd) {
+    double kinetic = 0.0, potential = 0.0;
+    for (int i = 0; i < S->n; i++)
+        for (int j = 0; j < S->n; j++) kinetic += 0.5 * qd[i] * data->M[i][j] * qd[j];
+    for (int i = 0; i < S->n; i++) {
+        double c[3];
+        ne_point_position(S, data, i, chain->com[i], c);
+        potential -= chain->mass[i] * v3_dot(chain->gravity, c);
+    }
+    return kinetic + potential;
+}
+
+/* Defines the functions PREFIX_forward_dynamics, PREFIX_point_position, PREFIX_energy,
+ * compiled for the constant shape SHAPE (a static const ScShape), and the set
+ * `const ScAlgorithms PREFIX_algorithms` of them. Use it only for chains of that shape
+ * (sc_same_shape); for them it gives the numbers of sc_any_shape, bit for bit. */
+#define SC_DEFINE_ALGORITHMS(PREFIX, SHAPE)                                                                   \
+    static bool PREFIX##_forward_dynamics(const SerialChain *chain, SerialChainData *data, const double *q,  \
+                                          const double *qd, const double *tau, double *qdd) {             \
+        return ne_forward_dynamics(&(SHAPE), chain, data, q, qd, tau, qdd);                               \
+    }                                                                                                     \
+    static void PREFIX##_point_position(const SerialChain *chain, const SerialChainData *data, int link,   \
+                                        const double point[3], double out[3]) {                           \
+        (void)chain;                                                                                      \
+        ne_point_position(&(SHAPE), data, link, point, out);                                              \
+    }                                                                                                     \
+    static double PREFIX##_energy(const SerialChain *chain, const SerialChainData *data, const double *qd) { \
+        return ne_energy(&(SHAPE), chain, data, qd);                                                      \
+    }                                                                                                     \
+    const ScAlgorithms PREFIX##_algorithms = {PREFIX##_forward_dynamics, PREFIX##_point_position,         \
+                                              PREFIX##_energy}
 
 #endif

@@ -6,7 +6,7 @@
 #define EXPORT __attribute__((visibility("default")))
 
 /* params: m1 m2 l g fp fa */
-static ForwardDynamics cartpole(const double *params, SerialChain *chain) {
+static const ScAlgorithms *cartpole(const double *params, SerialChain *chain) {
     const CartPoleParameters p = {params[0], params[1], params[2], params[3], params[4], params[5]};
     return cartpole_build_chain(&p, chain);
 }
@@ -14,7 +14,7 @@ static ForwardDynamics cartpole(const double *params, SerialChain *chain) {
 /* 1 when the chain of these parameters runs the version compiled for the cart-pole's shape */
 EXPORT int shim_cartpole_has_compiled_shape(const double *params) {
     SerialChain chain;
-    return cartpole(params, &chain) == cartpole_forward_dynamics;
+    return cartpole(params, &chain) == &cartpole_algorithms;
 }
 
 EXPORT void shim_cartpole_inverse_dynamics(const double *params, const double *q, const double *qd,
@@ -32,13 +32,14 @@ EXPORT int shim_cartpole_forward_dynamics(const double *params, const double *q,
                                           double *energy, int any_shape) {
     SerialChain chain;
     SerialChainData data;
-    const ForwardDynamics forward_dynamics = cartpole(params, &chain);
-    if (!(any_shape ? sc_forward_dynamics : forward_dynamics)(&chain, &data, q, qd, tau, qdd)) return 0;
+    const ScAlgorithms *for_its_shape = cartpole(params, &chain);
+    const ScAlgorithms *algorithms = any_shape ? &sc_any_shape : for_its_shape;
+    if (!algorithms->forward_dynamics(&chain, &data, q, qd, tau, qdd)) return 0;
     for (int i = 0; i < 2; i++) {
         bias[i] = data.bias[i];
         for (int j = 0; j < 2; j++) M[2 * i + j] = data.M[i][j];
     }
-    *energy = sc_energy(&chain, &data, qd);
+    *energy = algorithms->energy(&chain, &data, qd);
     return 1;
 }
 
