@@ -590,20 +590,44 @@ def test_huge_state_before_initialization(name, value, kind, make_instance, vr):
                    rf"{name} = {re.escape(fmt(value))}")
 
 
-@pytest.mark.parametrize("name,value", HUGE_STATES + [("tau1", 1e308), ("tau2", -1e308)],
-                         ids=[f"{n}={fmt(v)}" for n, v in HUGE_STATES + [("tau1", 1e308), ("tau2", -1e308)]])
-def test_huge_state_in_continuous_time_mode(name, value, make_instance, vr):
-    fmu, log = start(make_instance, "ME", "continuous")
+# the derivatives themselves overflow (qd2^2 terms, or the forces) ...
+DERIVATIVES_OVERFLOW = [("qd2", 1e200), ("qd2", 1e155), ("tau1", 1e308), ("tau2", -1e308)]
+# ... or only an output does (E ~ qd1^2, while qdd1 ~ fp qd1 / M stays finite)
+OUTPUTS_OVERFLOW = [("qd1", 1e200), ("qd1", -1e160)]
+
+
+def _set_huge(fmu, vr, name, value):
     if name in STATES:
         x = [0.0, 0.1, 0.0, 0.0]
         x[STATES.index(name)] = value
         fmu.setContinuousStates(doubles(x), 4)
     else:
         fmu.setReal([vr[name]], [value])
+
+
+@pytest.mark.parametrize("name,value", DERIVATIVES_OVERFLOW, ids=[f"{n}={fmt(v)}" for n, v in DERIVATIVES_OVERFLOW])
+def test_huge_state_in_continuous_time_mode(name, value, make_instance, vr):
+    fmu, log = start(make_instance, "ME", "continuous")
+    _set_huge(fmu, vr, name, value)
     dx = doubles([-7.0] * 4)
     status = raw(fmu, "fmi2GetDerivatives", fmu.component, dx, 4)
     assert_refused(status, log, "fmi2GetDerivatives", "result is not finite", rf"{name} = {re.escape(fmt(value))}")
     assert list(dx) == [-7.0] * 4  # no NaN handed out
+
+
+@pytest.mark.parametrize("name,value", OUTPUTS_OVERFLOW, ids=[f"{n}={fmt(v)}" for n, v in OUTPUTS_OVERFLOW])
+def test_huge_state_overflowing_only_an_output(name, value, make_instance, vr):
+    """fmi2GetDerivatives computes only the derivatives: finite ones are handed out, and
+    the output that overflows is refused when it is read."""
+    fmu, log = start(make_instance, "ME", "continuous")
+    _set_huge(fmu, vr, name, value)
+    dx = doubles([-7.0] * 4)
+    assert raw(fmu, "fmi2GetDerivatives", fmu.component, dx, 4) == 0
+    assert all(math.isfinite(d) for d in dx) and dx[0] == value   # der(q1) = qd1
+    energy = doubles([-7.0])
+    status = raw(fmu, "fmi2GetReal", fmu.component, refs([vr["E"]]), 1, energy)
+    assert_refused(status, log, "fmi2GetReal", "result is not finite", rf"{name} = {re.escape(fmt(value))}")
+    assert list(energy) == [-7.0]
 
 
 STEP_OVERFLOW = [("qd1", 1e150), ("qd1", 1e154), ("tau1", 1e200), ("tau1", 1e290), ("g", 1e200), ("fp", 1e300),

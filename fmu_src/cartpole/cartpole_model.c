@@ -56,22 +56,23 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     return true;
 }
 
-bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
+bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstance *log) {
     CartPoleWorkspace *w = workspace;
     double *r = values->real;
     const double q[2] = {r[VR_q1], r[VR_q2]};
     const double qd[2] = {r[VR_qd1], r[VR_qd2]};
     const double tau[2] = {r[VR_tau1], r[VR_tau2]};
-    double qdd[2];
+    double qdd[2], tip[3] = {0.0, 0.0, 0.0}, energy = 0.0;
 
     if (!w->algorithms->forward_dynamics(&w->chain, &w->data, q, qd, tau, qdd)) {
         fmu_log_error(log, "the mass matrix is not positive definite at q2 = %g", q[1]);
         return false;
     }
-    double tip[3];
-    const double tip_in_pole[3] = {r[VR_l], 0.0, 0.0};
-    w->algorithms->point_position(&w->chain, &w->data, 1, tip_in_pole, tip);
-    const double energy = w->algorithms->energy(&w->chain, &w->data, qd);
+    if (outputs) {
+        const double tip_in_pole[3] = {r[VR_l], 0.0, 0.0};
+        w->algorithms->point_position(&w->chain, &w->data, 1, tip_in_pole, tip);
+        energy = w->algorithms->energy(&w->chain, &w->data, qd);
+    }
 
     /* huge but finite states can still overflow: say so, and keep the last good values */
     if (!isfinite(qdd[0]) || !isfinite(qdd[1]) || !isfinite(energy) || !isfinite(tip[0]) || !isfinite(tip[2])) {
@@ -83,9 +84,11 @@ bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
     r[VR_der_q2] = qd[1];
     r[VR_der_qd1] = qdd[0];
     r[VR_der_qd2] = qdd[1];
-    r[VR_E] = energy;
-    r[VR_tip_x] = tip[2];   /* along the rail, z0 */
-    r[VR_tip_y] = tip[0];   /* height above the pivot, x0 */
+    if (outputs) {
+        r[VR_E] = energy;
+        r[VR_tip_x] = tip[2];   /* along the rail, z0 */
+        r[VR_tip_y] = tip[0];   /* height above the pivot, x0 */
+    }
     return true;
 }
 
@@ -100,7 +103,7 @@ bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInsta
 }
 
 bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
-                                  double *tangent, FmuInstance *log) {
+                                  double *tangent, bool outputs, FmuInstance *log) {
     CartPoleWorkspace *w = workspace;
     const double *r = values->real;
     const double qd[2] = {r[VR_qd1], r[VR_qd2]};
@@ -114,11 +117,12 @@ bool model_directional_derivative(void *workspace, const FmuValues *values, cons
 
     /* w->data holds kinematics and the factor of M at the current values (model_calculate) */
     sc_forward_dynamics_tangent(&w->chain, &w->data, qd, qdd, dq, dqd, dtau, dqdd);
-    sc_point_position_tangent(&w->chain, &w->data, 1, tip_in_pole, dq, tip, dtip);
     tangent[VR_der_q1] = dqd[0];
     tangent[VR_der_q2] = dqd[1];
     tangent[VR_der_qd1] = dqdd[0];
     tangent[VR_der_qd2] = dqdd[1];
+    if (!outputs) return true;
+    sc_point_position_tangent(&w->chain, &w->data, 1, tip_in_pole, dq, tip, dtip);
     tangent[VR_E] = sc_energy_tangent(&w->chain, &w->data, qd, dq, dqd);
     tangent[VR_tip_x] = dtip[2];
     tangent[VR_tip_y] = dtip[0];

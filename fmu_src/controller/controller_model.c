@@ -80,8 +80,9 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     return true;
 }
 
-bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log) {
+bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
+    (void)outputs;   /* no states: everything it computes is an output */
     double *r = values->real;
     /* angles are wrapped inside the law, so only the rates and position saturate */
     const double x[4] = {saturate(r[VR_q1]), r[VR_q2], saturate(r[VR_qd1]), saturate(r[VR_qd2])};
@@ -112,12 +113,13 @@ bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInsta
 }
 
 bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
-                                  double *tangent, FmuInstance *log) {
+                                  double *tangent, bool outputs, FmuInstance *log) {
     /* never called: the model description does not declare providesDirectionalDerivative */
     (void)workspace;
     (void)values;
     (void)seed;
     (void)tangent;
+    (void)outputs;
     fmu_log_error(log, "directional derivatives are not provided by this model");
     return false;
 }

@@ -327,7 +327,7 @@ static bool check_references(FmuInstance *inst, FmuType type, const fmi2ValueRef
  * state (after fmi2Terminate the final values must be readable). When they cannot be
  * computed the read fails rather than hand out stale or non-finite numbers. */
 static fmi2Status update_for_reading(FmuInstance *inst, FmuType type, const fmi2ValueReference vr[], size_t nvr) {
-    bool calculated = vr == NULL;   /* NULL: the caller reads derivatives */
+    bool calculated = false;
     for (size_t k = 0; k < nvr && !calculated; k++) {
         const FmuVariable *v = fmu_variable(inst, type, vr[k]);
         calculated = v->initial == FMU_CALCULATED || v->causality == FMU_CALCULATED_PARAMETER;
@@ -585,7 +585,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
             return fmi2Error;
         }
     }
-    if (!fmu_directional_derivative(inst, inst->seed, inst->tangent)) return model_failed(inst);
+    if (!fmu_directional_derivative(inst, inst->seed, inst->tangent, true)) return model_failed(inst);
     for (size_t k = 0; k < nUnknown; k++) dvUnknown[k] = inst->tangent[vUnknown_ref[k]];
     return fmi2OK;
 }
@@ -646,7 +646,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     BEGIN(fmi2GetDerivatives, ME_ONLY)
     if (!fmu_state_array_valid(inst, derivatives, nx, "derivatives")) return fmi2Error;
-    if (update_for_reading(inst, FMU_REAL, NULL, 0) != fmi2OK) return fmi2Error;
+    if (!fmu_update_derivatives(inst)) return model_failed(inst);
     for (size_t i = 0; i < nx; i++) derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
     return fmi2OK;
 }

@@ -434,7 +434,7 @@ static bool check_references(FmuInstance *inst, FmuType type, const fmi3ValueRef
  * state (after fmi3Terminate the final values must be readable). When they cannot be
  * computed the read fails rather than hand out stale or non-finite numbers. */
 static fmi3Status update_for_reading(FmuInstance *inst, const fmi3ValueReference vr[], size_t nvr) {
-    bool calculated = vr == NULL;   /* NULL: the caller reads derivatives */
+    bool calculated = false;
     for (size_t k = 0; k < nvr && !calculated; k++) {
         const FmuVariable *v = variable_of(inst, vr[k]);
         calculated = v && (v->initial == FMU_CALCULATED || v->causality == FMU_CALCULATED_PARAMETER);
@@ -906,7 +906,7 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueRe
     /* Float64 value references are the Real indices of the table */
     memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
     for (size_t k = 0; k < nKnowns; k++) inst->seed[knowns[k]] += seed[k];
-    if (!fmu_directional_derivative(inst, inst->seed, inst->tangent)) return model_failed(inst);
+    if (!fmu_directional_derivative(inst, inst->seed, inst->tangent, true)) return model_failed(inst);
     for (size_t k = 0; k < nUnknowns; k++) sensitivity[k] = inst->tangent[unknowns[k]];
     return fmi3OK;
 }
@@ -924,7 +924,7 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
     memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
     for (size_t j = 0; j < nKnowns; j++) {
         inst->seed[knowns[j]] = 1.0;
-        const bool ok = fmu_directional_derivative(inst, inst->seed, inst->tangent);
+        const bool ok = fmu_directional_derivative(inst, inst->seed, inst->tangent, true);
         inst->seed[knowns[j]] = 0.0;
         if (!ok) return model_failed(inst);
         double sum = 0.0;
@@ -969,7 +969,7 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
                                              size_t nContinuousStates) {
     BEGIN(fmi3GetContinuousStateDerivatives, ME_ONLY)
     if (!fmu_state_array_valid(inst, derivatives, nContinuousStates, "derivatives")) return fmi3Error;
-    if (update_for_reading(inst, NULL, 0) != fmi3OK) return fmi3Error;
+    if (!fmu_update_derivatives(inst)) return model_failed(inst);
     for (size_t i = 0; i < nContinuousStates; i++)
         derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
     return fmi3OK;

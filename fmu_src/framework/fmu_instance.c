@@ -93,7 +93,8 @@ void fmu_instance_reset(FmuInstance *inst) {
     inst->time = inst->start_time = inst->stop_time = 0.0;
     inst->stop_time_defined = inst->tolerance_defined = false;
     inst->tolerance = 0.0;
-    inst->parameters_dirty = inst->values_dirty = true;
+    inst->parameters_dirty = true;
+    inst->computed = FMU_COMPUTED_NOTHING;
     inst->last_successful_time = 0.0;
 }
 
@@ -176,21 +177,25 @@ const FmuVariable *fmu_variable(const FmuInstance *inst, FmuType type, unsigned 
 
 void fmu_touch(FmuInstance *inst, const FmuVariable *v) {
     if (v->causality == FMU_PARAMETER) inst->parameters_dirty = true;
-    inst->values_dirty = true;
+    inst->computed = FMU_COMPUTED_NOTHING;
 }
 
-bool fmu_update(FmuInstance *inst) {
+static bool update(FmuInstance *inst, FmuComputed wanted) {
     if (inst->parameters_dirty) {
         if (!model_apply_parameters(inst->workspace, &inst->values, inst)) return false;
         inst->parameters_dirty = false;
-        inst->values_dirty = true;
+        inst->computed = FMU_COMPUTED_NOTHING;
     }
-    if (inst->values_dirty) {
-        if (!model_calculate(inst->workspace, &inst->values, inst)) return false;
-        inst->values_dirty = false;
+    if (inst->computed < wanted) {
+        if (!model_calculate(inst->workspace, &inst->values, wanted == FMU_COMPUTED_ALL, inst)) return false;
+        inst->computed = wanted;
     }
     return true;
 }
+
+bool fmu_update(FmuInstance *inst) { return update(inst, FMU_COMPUTED_ALL); }
+
+bool fmu_update_derivatives(FmuInstance *inst) { return update(inst, FMU_COMPUTED_DERIVATIVES); }
 
 double fmu_relative_tolerance(const FmuInstance *inst) {
     if (inst->tolerance_defined) return inst->tolerance;
@@ -204,17 +209,17 @@ static bool ode_rhs(void *user, double t, const double *x, double *dx) {
     const FmuModelInfo *info = inst->info;
     (void)t;
     for (size_t i = 0; i < info->n_states; i++) inst->values.real[info->state_vr[i]] = x[i];
-    inst->values_dirty = true;
-    if (!fmu_update(inst)) return false;
+    inst->computed = FMU_COMPUTED_NOTHING;
+    if (!fmu_update_derivatives(inst)) return false;
     for (size_t i = 0; i < info->n_states; i++) dx[i] = inst->values.real[info->derivative_vr[i]];
     return true;
 }
 
-bool fmu_directional_derivative(FmuInstance *inst, const double *seed, double *tangent) {
+bool fmu_directional_derivative(FmuInstance *inst, const double *seed, double *tangent, bool outputs) {
     const FmuModelInfo *info = inst->info;
-    if (!fmu_update(inst)) return false;
+    if (!update(inst, outputs ? FMU_COMPUTED_ALL : FMU_COMPUTED_DERIVATIVES)) return false;
     memcpy(tangent, seed, info->n_real * sizeof *tangent);
-    if (!model_directional_derivative(inst->workspace, &inst->values, seed, tangent, inst)) return false;
+    if (!model_directional_derivative(inst->workspace, &inst->values, seed, tangent, outputs, inst)) return false;
     for (size_t k = 0; k < info->n_real; k++) {
         if (!isfinite(tangent[k])) {
             fmu_log(inst, FMU_LOG_ERROR, "the directional derivative of %s is not finite (%g)",
@@ -232,11 +237,11 @@ static bool ode_jacobian(void *user, double t, const double *x, double *J) {
     const size_t n = info->n_states;
     (void)t;
     for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
-    inst->values_dirty = true;
+    inst->computed = FMU_COMPUTED_NOTHING;
     memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
     for (size_t j = 0; j < n; j++) {
         inst->seed[info->state_vr[j]] = 1.0;
-        if (!fmu_directional_derivative(inst, inst->seed, inst->tangent)) return false;
+        if (!fmu_directional_derivative(inst, inst->seed, inst->tangent, false)) return false;
         inst->seed[info->state_vr[j]] = 0.0;
         for (size_t i = 0; i < n; i++) J[j * n + i] = inst->tangent[info->derivative_vr[i]];
     }
@@ -271,7 +276,7 @@ bool fmu_set_time(FmuInstance *inst, double time) {
         return false;
     }
     inst->time = time;
-    inst->values_dirty = true;
+    inst->computed = FMU_COMPUTED_NOTHING;
     return true;
 }
 
@@ -300,7 +305,7 @@ bool fmu_set_continuous_states(FmuInstance *inst, const double *x, size_t n, con
         }
     }
     for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
-    inst->values_dirty = true;
+    inst->computed = FMU_COMPUTED_NOTHING;
     return true;
 }
 
@@ -357,7 +362,7 @@ bool fmu_advance(FmuInstance *inst, double h) {
              * computed from them (not those of CVODE's last trial) */
             for (size_t i = 0; i < info->n_states; i++)
                 inst->values.real[info->state_vr[i]] = inst->ode_x[i];
-            inst->values_dirty = true;
+            inst->computed = FMU_COMPUTED_NOTHING;
             fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s",
                     inst->time, h, message);
             fmu_update(inst);
@@ -365,10 +370,10 @@ bool fmu_advance(FmuInstance *inst, double h) {
         }
         for (size_t i = 0; i < info->n_states; i++)
             inst->values.real[info->state_vr[i]] = inst->ode_x[i];
-        inst->values_dirty = true;
+        inst->computed = FMU_COMPUTED_NOTHING;
     }
     if (!model_step(inst->workspace, &inst->values, inst->time, h, inst)) return false;
-    inst->values_dirty = true;
+    inst->computed = FMU_COMPUTED_NOTHING;
     inst->time += h;
     if (!fmu_update(inst)) return false;
     inst->last_successful_time = inst->time;

@@ -35,6 +35,9 @@ typedef struct {
     void (*release)(void *memory);
 } FmuAllocator;
 
+/* how much of the calculated variables is up to date */
+typedef enum { FMU_COMPUTED_NOTHING, FMU_COMPUTED_DERIVATIVES, FMU_COMPUTED_ALL } FmuComputed;
+
 struct FmuInstance {
     const FmuModelInfo *info;
     char *name;
@@ -50,7 +53,7 @@ struct FmuInstance {
     double tolerance;
 
     bool parameters_dirty;   /* parameters changed since model_apply_parameters */
-    bool values_dirty;       /* anything changed since model_calculate */
+    FmuComputed computed;    /* what model_calculate has computed since the values last changed */
 
     const char *call;        /* API function being executed, prefixes every message */
     FmuLogSink log_sink;
@@ -97,6 +100,9 @@ void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
 /* Bring every calculated variable up to date (applying changed parameters first). */
 bool fmu_update(FmuInstance *instance);
 
+/* Only the state derivatives: what an integrator asks for, without the outputs. */
+bool fmu_update_derivatives(FmuInstance *instance);
+
 /* Record the experiment (fmi2SetupExperiment, fmi3EnterInitializationMode); refuses, and
  * logs, a non-finite start, a stop before the start and a tolerance outside (0, 1). */
 bool fmu_setup_experiment(FmuInstance *instance, bool tolerance_defined, double tolerance, double start_time,
@@ -128,8 +134,8 @@ bool fmu_advance(FmuInstance *instance, double h);
 
 /* Directional derivative of the calculated Reals along seed (one entry per Real vr,
  * non-zero only at continuous states and inputs) into tangent (one entry per Real vr;
- * states and inputs receive their seed). */
-bool fmu_directional_derivative(FmuInstance *instance, const double *seed, double *tangent);
+ * states and inputs receive their seed); without outputs, only the derivatives'. */
+bool fmu_directional_derivative(FmuInstance *instance, const double *seed, double *tangent, bool outputs);
 
 /* The relative tolerance in force: the importer's if it gave one, else `rtol`. */
 double fmu_relative_tolerance(const FmuInstance *instance);

@@ -71,9 +71,11 @@ extern const size_t model_workspace_size;
  * with fmu_log_error and return false. */
 bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log);
 
-/* Compute every calculated variable (derivatives, outputs) from parameters, states
- * and inputs. Return false, after logging, when the result would not be finite. */
-bool model_calculate(void *workspace, FmuValues *values, FmuInstance *log);
+/* Compute the calculated variables from parameters, states and inputs: with outputs,
+ * every one of them; without, at least the state derivatives (what an integrator asks
+ * for, many times per step: a model may skip the rest). Return false, after logging,
+ * when a result would not be finite. */
+bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstance *log);
 
 /* Co-Simulation only: advance discrete behaviour over [t, t + h] after the
  * continuous states (if any) have been integrated; the inputs are those of the step.
@@ -82,11 +84,12 @@ bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInsta
 
 /* Directional derivative of the calculated variables along `seed` (indexed like
  * values->real, non-zero only at continuous states and inputs): write the tangent of
- * every calculated Real variable into `tangent` at the same index. The values are up
- * to date (model_calculate has run on them). Called only when the model description
- * declares providesDirectionalDerivative. */
+ * every calculated Real variable (without outputs: at least of the state derivatives)
+ * into `tangent` at the same index. The values are up to date (model_calculate has run
+ * on them, with the same `outputs`). Called only when the model description declares
+ * providesDirectionalDerivative. */
 bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
-                                  double *tangent, FmuInstance *log);
+                                  double *tangent, bool outputs, FmuInstance *log);
 
 /* Model state that is not in the variables (e.g. a mode that a hysteresis remembers),
  * as model_state_count doubles, for FMU state snapshots and their serialization.

@@ -232,6 +232,7 @@ bool fmu_state_restore(FmuInstance *inst, const unsigned char *bytes, size_t siz
     inst->tolerance = tolerance;
     inst->last_successful_time = last;
     /* everything derived is recomputed from what was restored */
-    inst->parameters_dirty = inst->values_dirty = true;
+    inst->parameters_dirty = true;
+    inst->computed = FMU_COMPUTED_NOTHING;
     return true;
 }

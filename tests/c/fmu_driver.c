@@ -1214,7 +1214,7 @@ static void bad_model_exchange(void) {
 
     /* huge but finite states overflow the model: an error naming the call, then the error state */
     {
-        const double huge[N_STATES] = {0.0, 0.1, 1e300, 0.0};
+        const double huge[N_STATES] = {0.0, 0.1, 0.0, 1e300};   /* qd2^2 overflows qdd */
         OK(api.SetContinuousStates(fx.c, huge, N_STATES), "huge states are finite: accepted");
         REFUSED(&fx, api.GetDerivatives(fx.c, dx, N_STATES), "fmi2GetDerivatives", "overflowing states");
         check(strstr(fx.log.all, "not finite") != NULL, "the message says the result is not finite");
