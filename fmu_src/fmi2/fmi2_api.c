@@ -427,14 +427,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return no_strings(inst, vr, value);
 }
 
-/* ---- FMU state (the byte format is in fmu_state.h) ---- */
-
-/* An fmi2FMUstate: the serialized bytes themselves, so that getting, setting and
- * (de)serializing all go through one validated format. */
-typedef struct {
-    size_t size;
-    unsigned char bytes[];
-} Fmi2Snapshot;
+/* ---- FMU state (fmu_state.h: an fmi2FMUstate is an FmuSnapshot) ---- */
 
 static bool state_supported(FmuInstance *inst) {
     if (inst->info->can_get_and_set_state) return true;
@@ -442,112 +435,60 @@ static bool state_supported(FmuInstance *inst) {
     return false;
 }
 
-static Fmi2Snapshot *new_snapshot(FmuInstance *inst, size_t size) {
-    Fmi2Snapshot *snapshot = inst->allocator.allocate(1, sizeof *snapshot + size);
-    if (!snapshot) {
-        fmu_log(inst, FMU_LOG_ERROR, "out of memory for an FMU state of %zu bytes", size);
-        return NULL;
-    }
-    snapshot->size = size;
-    return snapshot;
+static bool not_null(FmuInstance *inst, const void *pointer, const char *name) {
+    if (pointer) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", name);
+    return false;
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     BEGIN(fmi2GetFMUstate, 0)
-    if (!state_supported(inst)) return fmi2Error;
-    if (!FMUstate) {
-        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
-        return fmi2Error;
-    }
+    if (!state_supported(inst) || !not_null(inst, FMUstate, "FMUstate")) return fmi2Error;
     /* the snapshot holds current values, not those of before the last set */
     if (inst->state != FMU_INSTANTIATED && inst->state != FMU_ERROR && !fmu_update(inst)) return model_failed(inst);
-    const size_t size = fmu_state_size(inst);
-    Fmi2Snapshot *snapshot = *FMUstate;
-    /* an existing state is overwritten (FMI 2.0, 2.1.8) */
-    if (!snapshot || snapshot->size != size) {
-        Fmi2Snapshot *fresh = new_snapshot(inst, size);
-        if (!fresh) return fmi2Error;
-        if (snapshot) inst->allocator.release(snapshot);
-        snapshot = fresh;
-    }
-    fmu_state_write(inst, snapshot->bytes);
+    FmuSnapshot *snapshot = *FMUstate;
+    if (!fmu_snapshot_take(inst, &snapshot)) return fmi2Error;
     *FMUstate = snapshot;
     return fmi2OK;
 }
 
-/* validate a snapshot's bytes for this instance, logging why not */
-static bool valid_bytes(FmuInstance *inst, const unsigned char *bytes, size_t size) {
-    char why[256];
-    if (fmu_state_check(inst, bytes, size, why, sizeof why)) return true;
-    fmu_log(inst, FMU_LOG_ERROR, "FMU state refused: %s", why);
-    return false;
-}
-
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     BEGIN(fmi2SetFMUstate, 0)
-    if (!state_supported(inst)) return fmi2Error;
-    const Fmi2Snapshot *snapshot = FMUstate;
-    if (!snapshot) {
-        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
-        return fmi2Error;
-    }
-    if (!valid_bytes(inst, snapshot->bytes, snapshot->size)) return fmi2Error;
-    return fmu_state_restore(inst, snapshot->bytes, snapshot->size) ? fmi2OK : fmi2Error;
+    if (!state_supported(inst) || !not_null(inst, FMUstate, "FMUstate")) return fmi2Error;
+    return fmu_snapshot_restore(inst, FMUstate) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     BEGIN(fmi2FreeFMUstate, 0)
-    if (!state_supported(inst)) return fmi2Error;
-    if (!FMUstate) {
-        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
-        return fmi2Error;
-    }
-    if (*FMUstate) inst->allocator.release(*FMUstate);
+    if (!state_supported(inst) || !not_null(inst, FMUstate, "FMUstate")) return fmi2Error;
+    FmuSnapshot *snapshot = *FMUstate;
+    fmu_snapshot_free(inst, &snapshot);
     *FMUstate = NULL;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     BEGIN(fmi2SerializedFMUstateSize, 0)
-    if (!state_supported(inst)) return fmi2Error;
-    if (!FMUstate || !size) {
-        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", !FMUstate ? "FMUstate" : "size");
+    if (!state_supported(inst) || !not_null(inst, FMUstate, "FMUstate") || !not_null(inst, size, "size"))
         return fmi2Error;
-    }
-    *size = ((const Fmi2Snapshot *)FMUstate)->size;
+    *size = ((const FmuSnapshot *)FMUstate)->size;
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     BEGIN(fmi2SerializeFMUstate, 0)
-    if (!state_supported(inst)) return fmi2Error;
-    const Fmi2Snapshot *snapshot = FMUstate;
-    if (!snapshot || !serializedState) {
-        fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", !snapshot ? "FMUstate" : "serializedState");
+    if (!state_supported(inst) || !not_null(inst, FMUstate, "FMUstate") ||
+        !not_null(inst, serializedState, "serializedState"))
         return fmi2Error;
-    }
-    if (size < snapshot->size) {
-        fmu_log(inst, FMU_LOG_ERROR, "size = %zu is too small: the state needs %zu bytes", size, snapshot->size);
-        return fmi2Error;
-    }
-    memcpy(serializedState, snapshot->bytes, snapshot->size);
-    return fmi2OK;
+    return fmu_snapshot_serialize(inst, FMUstate, (unsigned char *)serializedState, size) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate *FMUstate) {
     BEGIN(fmi2DeSerializeFMUstate, 0)
-    if (!state_supported(inst)) return fmi2Error;
-    if (!FMUstate) {
-        fmu_log(inst, FMU_LOG_ERROR, "FMUstate is NULL");
-        return fmi2Error;
-    }
-    const unsigned char *bytes = (const unsigned char *)serializedState;
-    if (!valid_bytes(inst, bytes, size)) return fmi2Error;
-    Fmi2Snapshot *snapshot = new_snapshot(inst, size);
-    if (!snapshot) return fmi2Error;
-    memcpy(snapshot->bytes, bytes, size);
-    if (*FMUstate) inst->allocator.release(*FMUstate);
+    if (!state_supported(inst) || !not_null(inst, FMUstate, "FMUstate")) return fmi2Error;
+    FmuSnapshot *snapshot = *FMUstate;
+    if (!fmu_snapshot_deserialize(inst, (const unsigned char *)serializedState, size, &snapshot)) return fmi2Error;
     *FMUstate = snapshot;
     return fmi2OK;
 }

@@ -736,29 +736,12 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
                              "description lists the dependencies");
 }
 
-/* ---- FMU state (the byte format is in fmu_state.h) ---- */
-
-/* An fmi3FMUState: the serialized bytes themselves, so that getting, setting and
- * (de)serializing all go through one validated format. */
-typedef struct {
-    size_t size;
-    unsigned char bytes[];
-} Fmi3Snapshot;
+/* ---- FMU state (fmu_state.h: an fmi3FMUState is an FmuSnapshot) ---- */
 
 static bool state_supported(FmuInstance *inst) {
     if (inst->info->can_get_and_set_state) return true;
     fmu_log(inst, FMU_LOG_ERROR, "not supported: canGetAndSetFMUState is false");
     return false;
-}
-
-static Fmi3Snapshot *new_snapshot(FmuInstance *inst, size_t size) {
-    Fmi3Snapshot *snapshot = calloc(1, sizeof *snapshot + size);
-    if (!snapshot) {
-        fmu_log(inst, FMU_LOG_ERROR, "out of memory for an FMU state of %zu bytes", size);
-        return NULL;
-    }
-    snapshot->size = size;
-    return snapshot;
 }
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
@@ -767,42 +750,25 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     if (!FMUState) return null_argument(inst, "FMUState");
     /* the snapshot holds current values, not those of before the last set */
     if (inst->state != FMU_INSTANTIATED && inst->state != FMU_ERROR && !fmu_update(inst)) return model_failed(inst);
-    const size_t size = fmu_state_size(inst);
-    Fmi3Snapshot *snapshot = *FMUState;
-    /* an existing state is overwritten (FMI 3.0, 2.2.10) */
-    if (!snapshot || snapshot->size != size) {
-        Fmi3Snapshot *fresh = new_snapshot(inst, size);
-        if (!fresh) return fmi3Error;
-        free(snapshot);
-        snapshot = fresh;
-    }
-    fmu_state_write(inst, snapshot->bytes);
+    FmuSnapshot *snapshot = *FMUState;
+    if (!fmu_snapshot_take(inst, &snapshot)) return fmi3Error;
     *FMUState = snapshot;
     return fmi3OK;
-}
-
-/* validate a snapshot's bytes for this instance, logging why not */
-static bool valid_bytes(FmuInstance *inst, const unsigned char *bytes, size_t size) {
-    char why[256];
-    if (fmu_state_check(inst, bytes, size, why, sizeof why)) return true;
-    fmu_log(inst, FMU_LOG_ERROR, "FMU state refused: %s", why);
-    return false;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     BEGIN(fmi3SetFMUState, 0)
     if (!state_supported(inst)) return fmi3Error;
-    const Fmi3Snapshot *snapshot = FMUState;
-    if (!snapshot) return null_argument(inst, "FMUState");
-    if (!valid_bytes(inst, snapshot->bytes, snapshot->size)) return fmi3Error;
-    return fmu_state_restore(inst, snapshot->bytes, snapshot->size) ? fmi3OK : fmi3Error;
+    if (!FMUState) return null_argument(inst, "FMUState");
+    return fmu_snapshot_restore(inst, FMUState) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     BEGIN(fmi3FreeFMUState, 0)
     if (!state_supported(inst)) return fmi3Error;
     if (!FMUState) return null_argument(inst, "FMUState");
-    free(*FMUState);
+    FmuSnapshot *snapshot = *FMUState;
+    fmu_snapshot_free(inst, &snapshot);
     *FMUState = NULL;
     return fmi3OK;
 }
@@ -812,7 +778,7 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
     if (!state_supported(inst)) return fmi3Error;
     if (!FMUState) return null_argument(inst, "FMUState");
     if (!size) return null_argument(inst, "size");
-    *size = ((const Fmi3Snapshot *)FMUState)->size;
+    *size = ((const FmuSnapshot *)FMUState)->size;
     return fmi3OK;
 }
 
@@ -820,15 +786,9 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, f
                                  size_t size) {
     BEGIN(fmi3SerializeFMUState, 0)
     if (!state_supported(inst)) return fmi3Error;
-    const Fmi3Snapshot *snapshot = FMUState;
-    if (!snapshot) return null_argument(inst, "FMUState");
+    if (!FMUState) return null_argument(inst, "FMUState");
     if (!serializedState) return null_argument(inst, "serializedState");
-    if (size < snapshot->size) {
-        fmu_log(inst, FMU_LOG_ERROR, "size = %zu is too small: the state needs %zu bytes", size, snapshot->size);
-        return fmi3Error;
-    }
-    memcpy(serializedState, snapshot->bytes, snapshot->size);
-    return fmi3OK;
+    return fmu_snapshot_serialize(inst, FMUState, serializedState, size) ? fmi3OK : fmi3Error;
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
@@ -836,11 +796,8 @@ fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte seriali
     BEGIN(fmi3DeserializeFMUState, 0)
     if (!state_supported(inst)) return fmi3Error;
     if (!FMUState) return null_argument(inst, "FMUState");
-    if (!valid_bytes(inst, serializedState, size)) return fmi3Error;
-    Fmi3Snapshot *snapshot = new_snapshot(inst, size);
-    if (!snapshot) return fmi3Error;
-    memcpy(snapshot->bytes, serializedState, size);
-    free(*FMUState);
+    FmuSnapshot *snapshot = *FMUState;
+    if (!fmu_snapshot_deserialize(inst, serializedState, size, &snapshot)) return fmi3Error;
     *FMUState = snapshot;
     return fmi3OK;
 }

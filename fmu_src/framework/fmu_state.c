@@ -236,3 +236,65 @@ bool fmu_state_restore(FmuInstance *inst, const unsigned char *bytes, size_t siz
     inst->computed = FMU_COMPUTED_NOTHING;
     return true;
 }
+
+/* ---- snapshots ---- */
+
+static FmuSnapshot *new_snapshot(FmuInstance *inst, size_t size) {
+    FmuSnapshot *snapshot = inst->allocator.allocate(1, sizeof *snapshot + size);
+    if (!snapshot) {
+        fmu_log(inst, FMU_LOG_ERROR, "out of memory for an FMU state of %zu bytes", size);
+        return NULL;
+    }
+    snapshot->size = size;
+    return snapshot;
+}
+
+/* validate a snapshot's bytes for this instance, logging why not */
+static bool valid_bytes(FmuInstance *inst, const unsigned char *bytes, size_t size) {
+    char why[256];
+    if (fmu_state_check(inst, bytes, size, why, sizeof why)) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "FMU state refused: %s", why);
+    return false;
+}
+
+bool fmu_snapshot_take(FmuInstance *inst, FmuSnapshot **snapshot) {
+    const size_t size = fmu_state_size(inst);
+    if (!*snapshot || (*snapshot)->size != size) {
+        FmuSnapshot *fresh = new_snapshot(inst, size);
+        if (!fresh) return false;
+        fmu_snapshot_free(inst, snapshot);
+        *snapshot = fresh;
+    }
+    fmu_state_write(inst, (*snapshot)->bytes);
+    return true;
+}
+
+bool fmu_snapshot_restore(FmuInstance *inst, const FmuSnapshot *snapshot) {
+    return valid_bytes(inst, snapshot->bytes, snapshot->size) &&
+           fmu_state_restore(inst, snapshot->bytes, snapshot->size);
+}
+
+void fmu_snapshot_free(FmuInstance *inst, FmuSnapshot **snapshot) {
+    if (*snapshot) inst->allocator.release(*snapshot);
+    *snapshot = NULL;
+}
+
+bool fmu_snapshot_serialize(FmuInstance *inst, const FmuSnapshot *snapshot, unsigned char *out, size_t size) {
+    if (size < snapshot->size) {
+        fmu_log(inst, FMU_LOG_ERROR, "size = %zu is too small: the state needs %zu bytes", size, snapshot->size);
+        return false;
+    }
+    memcpy(out, snapshot->bytes, snapshot->size);
+    return true;
+}
+
+bool fmu_snapshot_deserialize(FmuInstance *inst, const unsigned char *bytes, size_t size,
+                              FmuSnapshot **snapshot) {
+    if (!valid_bytes(inst, bytes, size)) return false;
+    FmuSnapshot *fresh = new_snapshot(inst, size);
+    if (!fresh) return false;
+    memcpy(fresh->bytes, bytes, size);
+    fmu_snapshot_free(inst, snapshot);
+    *snapshot = fresh;
+    return true;
+}
