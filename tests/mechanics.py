@@ -63,12 +63,12 @@ class Mechanics:
         return tau
 
     def cartpole_has_compiled_shape(self, p) -> bool:
-        """Whether these parameters' chain runs cartpole_forward_dynamics (the code compiled
-        for the cart-pole's shape) rather than sc_forward_dynamics."""
+        """Whether these parameters' chain runs cartpole_algorithms (the code compiled for
+        the cart-pole's shape) rather than sc_any_shape."""
         return bool(self.lib.shim_cartpole_has_compiled_shape(self._params(p)))
 
     def cartpole_forward_dynamics(self, p, q, qd, tau, any_shape: bool = False) -> ForwardResult:
-        """The FMU's forward dynamics, or with any_shape the general sc_forward_dynamics."""
+        """The FMU's forward dynamics and energy, or with any_shape those of sc_any_shape."""
         M = np.zeros(4)
         b = np.zeros(2)
         qdd = np.zeros(2)

@@ -1,5 +1,5 @@
 /* Forward-mode derivatives of the Newton-Euler recursion: every quantity of
- * ne_pass (serial_chain.c) carries a tangent t*, its derivative along a direction
+ * ne_sweep (serial_chain_recursion.h) carries a tangent t*, its derivative along a direction
  * (dq, dqd, dqdd) of the joint coordinates. Two facts do the work:
  *   revolute joint:  dR = R [e]x dq,  so d(R^T v) = R^T dv + dq (R^T v) x e
  *                    and d(R v) = R (dv + dq e x v);
