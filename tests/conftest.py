@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DIST = (ROOT / os.environ.get("CARTPOLE_DIST", "dist")).resolve()
 SANITIZED = DIST != ROOT / "dist"
 FMU = DIST / "CartPole.fmu"
+CONTROLLER_FMU = DIST / "CartPoleController.fmu"
 TEST_LIBRARY = ROOT / "build" / (DIST.name if SANITIZED else "") / "test" / "libmechanics.so"
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -28,7 +29,7 @@ os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
 
 
 def _ensure_built() -> None:
-    if not FMU.exists() or not TEST_LIBRARY.exists():
+    if not FMU.exists() or not CONTROLLER_FMU.exists() or not TEST_LIBRARY.exists():
         variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
         subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
 
@@ -93,25 +94,70 @@ def capturing_callbacks(logger: "LogCapture"):
     return callbacks
 
 
-@pytest.fixture
-def make_instance(model_description, unzipdir):
-    """make_instance('ME' | 'CS', name=...) -> (fmu, logger): an instantiated FMPy
-    FMU2Model/FMU2Slave whose log messages land in logger (a LogCapture); freed afterwards."""
-    created = []
+def instantiate(kind: str, md, unzipdir: str, name: str = "instance", logger: LogCapture | None = None):
+    """(fmu, logger): an instantiated FMPy FMU2Model ('ME') or FMU2Slave ('CS') of the
+    extracted FMU whose log messages land in logger (a new LogCapture if None)."""
+    logger = logger or LogCapture()
+    cls = FMU2Model if kind == "ME" else FMU2Slave
+    identifier = (md.modelExchange if kind == "ME" else md.coSimulation).modelIdentifier
+    fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier, instanceName=name)
+    fmu._test_callbacks = capturing_callbacks(logger)  # keep the ctypes objects alive
+    fmu.instantiate(loggingOn=True, callbacks=fmu._test_callbacks)
+    return fmu, logger
 
-    def make(kind: str = "ME", name: str = "instance", logger: LogCapture | None = None):
-        logger = logger or LogCapture()
-        cls = FMU2Model if kind == "ME" else FMU2Slave
-        fmu = cls(guid=model_description.guid, unzipDirectory=unzipdir,
-                  modelIdentifier=model_description.coSimulation.modelIdentifier, instanceName=name)
-        fmu._test_callbacks = capturing_callbacks(logger)  # keep the ctypes objects alive
-        fmu.instantiate(loggingOn=True, callbacks=fmu._test_callbacks)
-        created.append(fmu)
+
+class _Instances:
+    """The instances one test makes of one extracted FMU, all freed at its teardown."""
+
+    def __init__(self, md, unzipdir: str):
+        self.md, self.unzipdir, self.created = md, unzipdir, []
+
+    def make(self, kind: str, name: str, logger: LogCapture | None):
+        fmu, logger = instantiate(kind, self.md, self.unzipdir, name, logger)
+        self.created.append(fmu)
         return fmu, logger
 
-    yield make
-    for fmu in created:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+    def free_all(self) -> None:
+        for fmu in self.created:
+            try:
+                fmu.freeInstance()
+            except Exception:
+                pass
+
+
+@pytest.fixture
+def make_instance(model_description, unzipdir):
+    """make_instance('ME' | 'CS', name=..., logger=...) -> (fmu, logger): a CartPole instance."""
+    instances = _Instances(model_description, unzipdir)
+    yield lambda kind="ME", name="instance", logger=None: instances.make(kind, name, logger)
+    instances.free_all()
+
+
+@pytest.fixture(scope="session")
+def controller_fmu_path() -> Path:
+    _ensure_built()
+    return CONTROLLER_FMU
+
+
+@pytest.fixture(scope="session")
+def controller_md(controller_fmu_path):
+    return read_model_description(str(controller_fmu_path))
+
+
+@pytest.fixture(scope="session")
+def controller_unzipdir(controller_fmu_path, tmp_path_factory) -> str:
+    return extract(str(controller_fmu_path), unzipdir=str(tmp_path_factory.mktemp("CartPoleController")))
+
+
+@pytest.fixture(scope="session")
+def cvr(controller_md) -> dict[str, int]:
+    """Value reference by variable name of the controller."""
+    return {v.name: v.valueReference for v in controller_md.modelVariables}
+
+
+@pytest.fixture
+def make_controller_instance(controller_md, controller_unzipdir):
+    """make_controller_instance(name=..., logger=...) -> (fmu, logger): a controller (Co-Simulation)."""
+    instances = _Instances(controller_md, controller_unzipdir)
+    yield lambda name="controller", logger=None: instances.make("CS", name, logger)
+    instances.free_all()

@@ -15,11 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg
-from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave
-
-from conftest import LogCapture, capturing_callbacks
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
@@ -28,7 +24,6 @@ import cosim  # noqa: E402  examples/cosim.py
 import libcosim_runner  # noqa: E402
 import ssp as sspmod  # noqa: E402
 
-CONTROLLER_FMU = ROOT / "dist" / "CartPoleController.fmu"
 STEP = 0.01
 U_MAX = 20.0
 STATE = ("q1", "q2", "qd1", "qd2")
@@ -36,13 +31,6 @@ PLANT_PARAMETERS = ("m2", "l", "fp", "fa")
 
 
 # ---- fixtures ---------------------------------------------------------------------------
-
-@pytest.fixture(scope="session")
-def controller_fmu_path(fmu_path) -> Path:
-    if not CONTROLLER_FMU.exists():
-        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
-    return CONTROLLER_FMU
-
 
 @pytest.fixture(scope="session")
 def ssp_path(fmu_path, controller_fmu_path) -> Path:
@@ -65,21 +53,6 @@ def default_runs(master, ssp_path) -> dict[str, np.ndarray]:
         "fmpy-jacobi": master.run(12.0, STEP, coupling="jacobi"),
         "libcosim": libcosim_runner.run_libcosim(ssp_path, 12.0, STEP),
     }
-
-
-@pytest.fixture(scope="session")
-def controller_md(controller_fmu_path):
-    return read_model_description(str(controller_fmu_path))
-
-
-@pytest.fixture(scope="session")
-def cvr(controller_md) -> dict[str, int]:
-    return {v.name: v.valueReference for v in controller_md.modelVariables}
-
-
-@pytest.fixture(scope="session")
-def controller_unzipdir(controller_fmu_path, tmp_path_factory) -> str:
-    return extract(str(controller_fmu_path), unzipdir=str(tmp_path_factory.mktemp("CartPoleController")))
 
 
 class Controller:
@@ -116,17 +89,11 @@ class Controller:
 
 
 @pytest.fixture
-def make_controller(controller_md, controller_unzipdir, cvr):
+def make_controller(make_controller_instance, cvr):
     """make_controller(params, initialize=True) -> Controller, freed afterwards."""
-    created = []
 
     def make(params: dict | None = None, initialize: bool = True) -> Controller:
-        log = LogCapture()
-        fmu = FMU2Slave(guid=controller_md.guid, unzipDirectory=controller_unzipdir,
-                        modelIdentifier="CartPoleController", instanceName="controller")
-        fmu._test_callbacks = capturing_callbacks(log)
-        fmu.instantiate(loggingOn=True, callbacks=fmu._test_callbacks)
-        created.append(fmu)
+        fmu, log = make_controller_instance()
         for name, value in (params or {}).items():
             fmu.setReal([cvr[name]], [value])
         if initialize:
@@ -135,12 +102,7 @@ def make_controller(controller_md, controller_unzipdir, cvr):
             fmu.exitInitializationMode()
         return Controller(fmu, log, cvr)
 
-    yield make
-    for fmu in created:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+    return make
 
 
 def assert_swings_up_and_holds(r: np.ndarray, catch_by: float, cart_limit: float, u_max: float, what: str):

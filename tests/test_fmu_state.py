@@ -37,14 +37,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Model, FMU2Slave, fmi2FMUstate, fmi2LastSuccessfulTime
+from fmpy.fmi2 import fmi2FMUstate, fmi2LastSuccessfulTime
 
-from conftest import LogCapture, capturing_callbacks
+from conftest import CONTROLLER_FMU, LogCapture, instantiate
 
 ROOT = Path(__file__).resolve().parents[1]
-CONTROLLER_FMU = ROOT / "dist" / "CartPoleController.fmu"
 TESTS_DIR = Path(__file__).resolve().parent
 
 FMI2_OK, FMI2_ERROR = 0, 3
@@ -308,48 +307,10 @@ def same_bits(a, b) -> bool:
 # ---------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def controller_md():
-    if not CONTROLLER_FMU.exists():
-        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
-    return read_model_description(str(CONTROLLER_FMU))
-
-
-@pytest.fixture(scope="module")
-def controller_dir(controller_md, tmp_path_factory) -> str:
-    return extract(str(CONTROLLER_FMU), unzipdir=str(tmp_path_factory.mktemp("CartPoleController")))
-
-
-@pytest.fixture(scope="module")
-def cvr(controller_md) -> dict[str, int]:
-    return {v.name: v.valueReference for v in controller_md.modelVariables}
-
-
-def new_instance(kind: str, md, unzipdir: str, name: str, logger: LogCapture | None = None):
-    logger = logger or LogCapture()
-    cls = FMU2Model if kind == "ME" else FMU2Slave
-    identifier = (md.modelExchange if kind == "ME" else md.coSimulation).modelIdentifier
-    fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=identifier, instanceName=name)
-    fmu._test_callbacks = capturing_callbacks(logger)
-    fmu.instantiate(loggingOn=True, callbacks=fmu._test_callbacks)
-    return fmu, logger
-
-
 @pytest.fixture
-def make_controller(controller_md, controller_dir):
-    created = []
-
-    def make(name: str = "controller", logger: LogCapture | None = None):
-        fmu, log = new_instance("CS", controller_md, controller_dir, name, logger)
-        created.append(fmu)
-        return fmu, log
-
-    yield make
-    for fmu in created:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+def make_controller(make_controller_instance):
+    """make_controller(name=..., logger=...) -> (fmu, logger), freed afterwards."""
+    return make_controller_instance
 
 
 def init_cartpole(fmu, vr, kind: str, t0: float = 0.25, tolerance=1e-9, stop=50.0):
@@ -414,7 +375,7 @@ class Target:
 
 
 def prepare_target(label, make_instance, make_controller, model_description, unzipdir, vr, controller_md,
-                   controller_dir, cvr) -> Target:
+                   controller_unzipdir, cvr) -> Target:
     if label in ("ME", "CS"):
         fmu, log = make_instance(label, name=f"state-{label}")
         init_cartpole(fmu, vr, label)
@@ -428,7 +389,7 @@ def prepare_target(label, make_instance, make_controller, model_description, unz
     fmu, log = make_controller(name="state-controller")
     init_controller(fmu, cvr)
     ins = [cvr[k] for k in STATE_NAMES]
-    target = Target(label, "CS", controller_md, controller_dir, fmu, log, 0.0, ins,
+    target = Target(label, "CS", controller_md, controller_unzipdir, fmu, log, 0.0, ins,
                     [cvr["tau1"], cvr["tau2"], cvr["energy_error"]], [cvr["mode"]], 1)
     rows, target.t = target.run(fmu, 0.0, np.array([controller_inputs(0.1), controller_inputs(0.5)]))
     assert list(rows[:, -1]) == [1.0, 1.0]  # caught at 0.1, kept at 0.5 by the hysteresis
@@ -439,9 +400,9 @@ def prepare_target(label, make_instance, make_controller, model_description, unz
 
 @pytest.fixture(params=["ME", "CS", "controller"])
 def target(request, make_instance, make_controller, model_description, unzipdir, vr, controller_md,
-           controller_dir, cvr) -> Target:
+           controller_unzipdir, cvr) -> Target:
     return prepare_target(request.param, make_instance, make_controller, model_description, unzipdir, vr,
-                          controller_md, controller_dir, cvr)
+                          controller_md, controller_unzipdir, cvr)
 
 
 # ---------------------------------------------------------------------------
@@ -522,7 +483,7 @@ def test_deserialized_state_continues_in_another_instance(target):
     data = snapshot(target.fmu)
     # one logger for both: FMPy's logger proxy is process-global, so messages of every
     # instance go to the logger of the instance created last
-    other, log = new_instance(target.kind, target.md, target.unzipdir, "other", target.log)
+    other, log = instantiate(target.kind, target.md, target.unzipdir, "other", target.log)
     try:
         restore(other, data)
         assert same_bits(target.values(other)[0], target.values()[0])
@@ -546,7 +507,7 @@ def _continue_from_file(config_path: str) -> None:
     md = read_model_description(cfg["fmu"])
     target = Target(cfg["label"], cfg["kind"], md, cfg["unzipdir"], None, LogCapture(),
                     float.fromhex(cfg["t"]), cfg["input_vrs"], cfg["real_out"], cfg["int_out"], cfg["m"])
-    fmu, log = new_instance(cfg["kind"], md, cfg["unzipdir"], "child-process")
+    fmu, log = instantiate(cfg["kind"], md, cfg["unzipdir"], "child-process")
     restore(fmu, Path(cfg["state"]).read_bytes())
     restored = np.array(target.values(fmu)[0])
     rows, t_end = target.run(fmu, target.t, np.load(cfg["inputs"]))
@@ -1047,7 +1008,7 @@ def _guarded_refusals(config_path: str) -> None:
     guard = GuardedBuffers()
     for t in cfg["targets"]:
         md = read_model_description(t["fmu"])
-        fmu, log = new_instance(t["kind"], md, t["unzipdir"], "guarded")
+        fmu, log = instantiate(t["kind"], md, t["unzipdir"], "guarded")
         valid = Path(t["state"]).read_bytes()
         statuses = []
         cases = [("valid", valid, "")] + refusal_cases(valid, seed=3)
@@ -1075,7 +1036,7 @@ def _guarded_refusals(config_path: str) -> None:
     Path(cfg["out"]).write_text(json.dumps(results))
 
 
-def test_no_read_outside_the_buffer(make_instance, make_controller, vr, cvr, unzipdir, controller_dir, fmu_path,
+def test_no_read_outside_the_buffer(make_instance, make_controller, vr, cvr, unzipdir, controller_unzipdir, fmu_path,
                                     tmp_path):
     targets = []
     for label in ("ME", "CS", "controller"):
@@ -1083,7 +1044,7 @@ def test_no_read_outside_the_buffer(make_instance, make_controller, vr, cvr, unz
             fmu, _ = make_controller("guard-source")
             init_controller(fmu, cvr)
             controller_at(fmu, cvr, 1)
-            where, path, kind = controller_dir, CONTROLLER_FMU, "CS"
+            where, path, kind = controller_unzipdir, CONTROLLER_FMU, "CS"
         else:
             fmu, _ = make_instance(label, name="guard-source")
             init_cartpole(fmu, vr, label)
@@ -1111,7 +1072,7 @@ def _guarded_overread(config_path: str) -> None:
     byte more than it does (length field and size agree, so the checksum loop reads it)."""
     cfg = json.loads(Path(config_path).read_text())
     md = read_model_description(cfg["fmu"])
-    fmu, _ = new_instance("CS", md, cfg["unzipdir"], "overread")
+    fmu, _ = instantiate("CS", md, cfg["unzipdir"], "overread")
     valid = Path(cfg["state"]).read_bytes()
     claimed = valid[:12] + struct.pack("<I", len(valid) + 1) + valid[16:]
     guard = GuardedBuffers()
