@@ -28,7 +28,6 @@ import os
 import shutil
 import subprocess
 import sys
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -190,7 +189,6 @@ def headers_of(model: ModelBuild, gen_dir: Path) -> list[Path]:
 
 def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: list[Path], gen_dir: Path,
               dist: Path = DIST, extra: list[tuple[str, bytes]] = ()) -> Path:
-    dist.mkdir(parents=True, exist_ok=True)
     fmu = dist / f"{model.identifier}.fmu"
     entries: list[tuple[str, bytes]] = [
         ("modelDescription.xml", model.xml.read_bytes()),
@@ -201,14 +199,7 @@ def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: l
     entries.append(("documentation/index.html", docgen.render(model.doc_template, parsed, model.xml).encode()))
     if model.needs_cvode:
         entries += [(f"documentation/licenses/{name}", text) for name, text in docgen.sundials_license()]
-    tmp = fmu.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in entries:
-            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))  # fixed: reproducible archives
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, data)
-    tmp.replace(fmu)
+    portability.write_zip(fmu, entries)
     say(f"{model.identifier}: packaged {fmu.relative_to(ROOT)} ({len(entries)} files, {fmu.stat().st_size} bytes)")
     return fmu
 

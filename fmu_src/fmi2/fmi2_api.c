@@ -110,6 +110,13 @@ static fmi2Status unsupported(FmuInstance *inst, const char *what) {
     return fmi2Error;
 }
 
+/* an argument the call needs: log its name when it is NULL */
+static bool not_null(FmuInstance *inst, const void *pointer, const char *name) {
+    if (pointer) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", name);
+    return false;
+}
+
 /* ---- logging ---- */
 
 typedef struct {
@@ -435,12 +442,6 @@ static bool state_supported(FmuInstance *inst) {
     return false;
 }
 
-static bool not_null(FmuInstance *inst, const void *pointer, const char *name) {
-    if (pointer) return true;
-    fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", name);
-    return false;
-}
-
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     BEGIN(fmi2GetFMUstate, 0)
     if (!state_supported(inst) || !not_null(inst, FMUstate, "FMUstate")) return fmi2Error;
@@ -541,10 +542,7 @@ fmi2Status fmi2EnterEventMode(fmi2Component c) {
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     BEGIN(fmi2NewDiscreteStates, ME_ONLY)
-    if (!eventInfo) {
-        fmu_log(inst, FMU_LOG_ERROR, "eventInfo is NULL");
-        return fmi2Error;
-    }
+    if (!not_null(inst, eventInfo, "eventInfo")) return fmi2Error;
     /* no discrete states, no time or state events */
     eventInfo->newDiscreteStatesNeeded = fmi2False;
     eventInfo->terminateSimulation = fmi2False;
@@ -659,10 +657,7 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *va
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     BEGIN(fmi2GetRealStatus, CS_ONLY)
-    if (!value) {
-        fmu_log(inst, FMU_LOG_ERROR, "value is NULL");
-        return fmi2Error;
-    }
+    if (!not_null(inst, value, "value")) return fmi2Error;
     if (s != fmi2LastSuccessfulTime) return unsupported(inst, "only fmi2LastSuccessfulTime is a Real status");
     *value = inst->last_successful_time;
     return fmi2OK;
@@ -677,10 +672,7 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     BEGIN(fmi2GetBooleanStatus, CS_ONLY)
-    if (!value) {
-        fmu_log(inst, FMU_LOG_ERROR, "value is NULL");
-        return fmi2Error;
-    }
+    if (!not_null(inst, value, "value")) return fmi2Error;
     if (s != fmi2Terminated) return unsupported(inst, "only fmi2Terminated is a Boolean status");
     /* this FMU never asks to end the simulation: a failed step is an error, not a discard */
     *value = fmi2False;
