@@ -17,8 +17,8 @@ libm at run time. Running it twice gives the same FMU, byte for byte.
 
 tools/portability.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64 binaries
 (cross-compiled when x86_64-w64-mingw32-gcc is installed, or required by --platform win64).
-The XML lists the portable integrator ode_portable.c for source builds; the binaries are
-compiled with ode_cvode.c in its place (portability.binary_sources).
+The XML lists what a source build compiles, with ode_cvode_unavailable.c standing in for
+CVODE; the binaries are compiled with ode_cvode.c in its place (portability.binary_sources).
 """
 
 from __future__ import annotations
@@ -175,7 +175,7 @@ def compile_model(model: ModelBuild, cc: str, fmi_include: Path, build_root: Pat
             includes.append(f"-I{sundials_include}")
         # static CVODE, its symbols kept private so an importer's own SUNDIALS cannot clash
         link = ["-Wl,--exclude-libs,ALL", *map(str, archives), "-lm"]
-    # the XML lists the portable integrator; the binary links CVODE instead (tools/portability.py)
+    # the XML lists CVODE's stand-in; the binary links CVODE instead (tools/portability.py)
     compiled = portability.binary_sources(sources, model.needs_cvode)
     run([cc, *cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o", str(binary), *link])
     say(f"{model.identifier}: compiled {len(sources)} sources into {binary.relative_to(ROOT)}")

@@ -2,7 +2,7 @@
 <fmiModelDescription
   fmiVersion="2.0"
   modelName="CartPole"
-  guid="{9a8ec96d-0fb5-4ad3-b7d1-a1966c623db4}"
+  guid="{67ac7ae4-c24d-4d8b-9c36-47ac94d82a4e}"
   description="Cart-pole (prismatic-revolute chain) with viscous friction; derivatives by recursive Newton-Euler"
   generationTool="CartPole build.py"
   variableNamingConvention="structured"
@@ -14,7 +14,8 @@
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
       <File name="fmu_state.c"/>
-      <File name="ode_portable.c"/>
+      <File name="ode_explicit.c"/>
+      <File name="ode_cvode_unavailable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
       <File name="cartpole_chain.c"/>
@@ -30,7 +31,8 @@
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
       <File name="fmu_state.c"/>
-      <File name="ode_portable.c"/>
+      <File name="ode_explicit.c"/>
+      <File name="ode_cvode_unavailable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
       <File name="cartpole_chain.c"/>
@@ -54,6 +56,15 @@
     <Unit name="N.m.s/rad"><BaseUnit kg="1" m="2" s="-1" rad="-1"/></Unit>
     <Unit name="J"><BaseUnit kg="1" m="2" s="-2"/></Unit>
   </UnitDefinitions>
+
+  <TypeDefinitions>
+    <SimpleType name="Integrator" description="Co-Simulation integrator">
+      <Enumeration>
+        <Item name="explicit" value="1" description="Dormand-Prince 5(4), an explicit embedded Runge-Kutta pair with error control (the default)"/>
+        <Item name="cvode" value="2" description="SUNDIALS CVODE, BDF with the analytic Jacobian, for stiff parameter sets (shipped binaries only)"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
 
   <LogCategories>
     <Category name="logEvents" description="Life-cycle events"/>
@@ -144,6 +155,10 @@
     <!-- index 20 -->
     <ScalarVariable name="tip_y" valueReference="19" causality="output" variability="continuous" initial="calculated" description="Tip height above the pivot, l*cos(q2)">
       <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 21 -->
+    <ScalarVariable name="integrator" valueReference="0" causality="parameter" variability="fixed" description="Co-Simulation integrator: 1 = explicit (Dormand-Prince 5(4), default), 2 = cvode (CVODE BDF, for stiff parameter sets)">
+      <Enumeration declaredType="Integrator" start="1"/>
     </ScalarVariable>
   </ModelVariables>
 

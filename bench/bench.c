@@ -8,14 +8,17 @@
  *                 each call's result feeds the next state (semi-implicit Euler, 1 ms), so
  *                 the calls form one serial dependency chain, as in an ODE solver
  *   co-simulation simulated seconds per wall-clock second of a 10 s swing from the default
- *                 start (q2 = 0.1), with 1 ms and 10 ms communication steps, the integrator's
- *                 counters per simulated second and its error against a tight reference
+ *                 start (q2 = 0.1), with 1 ms and 10 ms communication steps, for each
+ *                 integrator (explicit, cvode), the integrator's counters per simulated
+ *                 second and its error against a tight reference; and the stiff case
+ *                 (fp = 1e5, m1 = 0.05) for both integrators
  *   rk4           a fixed-step RK4 on the same FMI derivatives, at (about) the largest step
- *                 10 s / n whose error is no larger than CVODE's, and its speed
+ *                 10 s / n whose error is no larger than the explicit integrator's, and its speed
  *
  *   bench [--json] [--repeats N]   everything, as a table or as JSON
  *   bench --calls VARIANT N        only N chained calls of one variant (closed_form,
- *                                  newton_euler, fmi2), for callgrind's --toggle-collect
+ *                                  newton_euler, fmi2), or N default 1 ms fmi2DoStep calls
+ *                                  (cs_step), for callgrind's --toggle-collect
  *
  * Every figure comes from the same run, and the variants of one measurement are
  * interleaved repeat by repeat, so their ratios hold on a noisy machine. */
@@ -185,10 +188,21 @@ static double chain_calls(const Variant *v, Context *ctx, const double x0[N_STAT
 /* ---- co-simulation and the RK4 comparison ---- */
 
 typedef struct {
+    const char *name;               /* the parameter set */
+    double m1, fp;                  /* what it changes from the defaults */
+    double stop;                    /* s simulated */
+} CsCase;
+
+static const CsCase swing = {"swing", 1.0, 0.1, STOP_TIME};
+static const CsCase stiff = {"stiff", 0.05, 1e5, 1.0};   /* a stiff rail friction on a light cart */
+
+typedef struct {
+    const CsCase *cs_case;
+    int integrator;                 /* the `integrator` parameter */
     double h;                       /* communication step */
     double speed;                   /* simulated s per wall s (median of repeats) */
-    double steps, rhs, jacobians;   /* CVODE counters per simulated second */
-    double error;                   /* max |x(10) - x_ref(10)| over the four states */
+    double steps, rejected, rhs, jacobians;   /* integrator counters per simulated second */
+    double error;                   /* max |x(10) - x_ref(10)| over the four states (swing only) */
     double x[N_STATES];
 } CsResult;
 
@@ -198,22 +212,53 @@ static double max_error(const double x[N_STATES], const double ref[N_STATES]) {
     return e;
 }
 
-/* one 10 s co-simulation run with communication step h; returns its wall time */
-static double cs_run(fmi2Component cs, double h, double x[N_STATES], OdeStats *stats) {
-    static const fmi2ValueReference vr[N_STATES] = {VR_q1, VR_q2, VR_qd1, VR_qd2};
-    const long n = lround(STOP_TIME / h);
+static OdeStats integrator_stats(fmi2Component cs, int integrator) {
+    const FmuInstance *inst = cs;
+    return integrator == FMU_INTEGRATOR_CVODE ? ode_cvode_stats(inst->cvode) : ode_explicit_stats(inst->explicit_ode);
+}
+
+/* reset and initialize a Co-Simulation instance for one case and integrator */
+static void cs_start(fmi2Component cs, const CsCase *c, int integrator) {
+    static const fmi2ValueReference parameters[2] = {VR_m1, VR_fp}, choice[1] = {VR_integrator};
+    const double values[2] = {c->m1, c->fp};
     check(fmi2Reset(cs), "fmi2Reset");
+    check(fmi2SetReal(cs, parameters, 2, values), "fmi2SetReal");
+    check(fmi2SetInteger(cs, choice, 1, &integrator), "fmi2SetInteger");
     initialize(cs, fmi2CoSimulation);
-    const OdeStats before = ode_stats(((FmuInstance *)cs)->ode);
+}
+
+/* one run with communication step h; returns its wall time */
+static double cs_run(fmi2Component cs, CsResult *r) {
+    static const fmi2ValueReference vr[N_STATES] = {VR_q1, VR_q2, VR_qd1, VR_qd2};
+    const long n = lround(r->cs_case->stop / r->h);
+    cs_start(cs, r->cs_case, r->integrator);
+    const OdeStats before = integrator_stats(cs, r->integrator);
     const double t0 = now();
-    for (long k = 0; k < n; k++) check(fmi2DoStep(cs, (double)k * h, h, fmi2True), "fmi2DoStep");
+    for (long k = 0; k < n; k++) {
+        const fmi2Status status = fmi2DoStep(cs, (double)k * r->h, r->h, fmi2True);
+        if (status != fmi2OK && status != fmi2Warning) check(status, "fmi2DoStep");   /* the stiff warning */
+    }
     const double wall = now() - t0;
-    const OdeStats after = ode_stats(((FmuInstance *)cs)->ode);
-    stats->steps = after.steps - before.steps;
-    stats->rhs_evaluations = after.rhs_evaluations - before.rhs_evaluations;
-    stats->jacobian_evaluations = after.jacobian_evaluations - before.jacobian_evaluations;
-    check(fmi2GetReal(cs, vr, N_STATES, x), "fmi2GetReal");
+    const OdeStats after = integrator_stats(cs, r->integrator);
+    const double stop = r->cs_case->stop;
+    r->steps = (double)(after.steps - before.steps) / stop;
+    r->rejected = (double)(after.rejected_steps - before.rejected_steps) / stop;
+    r->rhs = (double)(after.rhs_evaluations - before.rhs_evaluations) / stop;
+    r->jacobians = (double)(after.jacobian_evaluations - before.jacobian_evaluations) / stop;
+    check(fmi2GetReal(cs, vr, N_STATES, r->x), "fmi2GetReal");
     return wall;
+}
+
+/* n default 1 ms steps of the swing, for callgrind (--toggle-collect=fmi2DoStep) */
+static double cs_steps(long n) {
+    static const fmi2ValueReference vr[1] = {VR_q2};
+    fmi2Component cs = new_instance(fmi2CoSimulation);
+    cs_start(cs, &swing, FMU_INTEGRATOR_EXPLICIT);
+    for (long k = 0; k < n; k++) check(fmi2DoStep(cs, (double)k * 1e-3, 1e-3, fmi2True), "fmi2DoStep");
+    double q2;
+    check(fmi2GetReal(cs, vr, 1, &q2), "fmi2GetReal");
+    fmi2FreeInstance(cs);
+    return q2;
 }
 
 static void rhs(fmi2Component me, const double x[N_STATES], double dx[N_STATES]) {
@@ -241,7 +286,7 @@ static double rk4_run(fmi2Component me, const double x0[N_STATES], long n, doubl
 }
 
 typedef struct {
-    double target;        /* the CVODE error to match */
+    double target;        /* the error to match */
     long steps;           /* RK4 steps over 10 s */
     double h, error, speed, rhs_per_second;
 } Rk4Result;
@@ -298,6 +343,10 @@ int main(int argc, char **argv) {
             double x0[N_STATES];
             context_init(&ctx);
             start_state(x0);
+            if (strcmp(argv[a + 1], "cs_step") == 0) {
+                printf("%.17g\n", cs_steps(atol(argv[a + 2])));
+                return 0;
+            }
             for (int v = 0; v < N_VARIANTS; v++) {
                 if (strcmp(variants[v].name, argv[a + 1]) == 0) {
                     printf("%.17g\n", chain_calls(&variants[v], &ctx, x0, atol(argv[a + 2])));
@@ -307,7 +356,7 @@ int main(int argc, char **argv) {
             fprintf(stderr, "bench: unknown variant %s\n", argv[a + 1]);
             return 1;
         } else {
-            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|newton_euler_any_shape|fmi2 N\n");
+            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|newton_euler_any_shape|fmi2|cs_step N\n");
             return 1;
         }
     }
@@ -337,26 +386,29 @@ int main(int argc, char **argv) {
     rk4_run(ctx.me, x0, ref_steps / 2, coarse);
     const double ref_error = max_error(coarse, ref) / 15.0;
 
-    /* co-simulation at 1 ms and 10 ms: interleaved repeats */
+    /* co-simulation: both integrators at 1 ms and 10 ms, and the stiff case; interleaved repeats */
     const int cs_repeats = repeats < 5 ? repeats : 5;
-    CsResult cs[2] = {{.h = 1e-3}, {.h = 1e-2}};
+    CsResult cs[] = {
+        {.cs_case = &swing, .integrator = FMU_INTEGRATOR_EXPLICIT, .h = 1e-3},
+        {.cs_case = &swing, .integrator = FMU_INTEGRATOR_EXPLICIT, .h = 1e-2},
+        {.cs_case = &swing, .integrator = FMU_INTEGRATOR_CVODE, .h = 1e-3},
+        {.cs_case = &swing, .integrator = FMU_INTEGRATOR_CVODE, .h = 1e-2},
+        {.cs_case = &stiff, .integrator = FMU_INTEGRATOR_EXPLICIT, .h = 1e-2},
+        {.cs_case = &stiff, .integrator = FMU_INTEGRATOR_CVODE, .h = 1e-2},
+    };
+    enum { N_CS = sizeof cs / sizeof cs[0], N_RK4 = 2 };   /* RK4 beside the first two */
     fmi2Component slave = new_instance(fmi2CoSimulation);
-    double walls[2][MAX_REPEATS];
-    for (int k = 0; k < cs_repeats; k++) {
-        for (int j = 0; j < 2; j++) {
-            OdeStats stats;
-            walls[j][k] = cs_run(slave, cs[j].h, cs[j].x, &stats);
-            cs[j].steps = (double)stats.steps / STOP_TIME;
-            cs[j].rhs = (double)stats.rhs_evaluations / STOP_TIME;
-            cs[j].jacobians = (double)stats.jacobian_evaluations / STOP_TIME;
-        }
+    double walls[N_CS][MAX_REPEATS];
+    for (int k = 0; k < cs_repeats; k++)
+        for (int j = 0; j < N_CS; j++) walls[j][k] = cs_run(slave, &cs[j]);
+    Rk4Result rk4[N_RK4];
+    for (int j = 0; j < N_CS; j++) {
+        cs[j].speed = cs[j].cs_case->stop / median(walls[j], cs_repeats);
+        cs[j].error = cs[j].cs_case == &swing ? max_error(cs[j].x, ref) : NAN;
+        if (j < N_RK4) rk4[j] = rk4_match(ctx.me, x0, ref, cs[j].error, cs_repeats);
     }
-    Rk4Result rk4[2];
-    for (int j = 0; j < 2; j++) {
-        cs[j].speed = STOP_TIME / median(walls[j], cs_repeats);
-        cs[j].error = max_error(cs[j].x, ref);
-        rk4[j] = rk4_match(ctx.me, x0, ref, cs[j].error, cs_repeats);
-    }
+    /* the stiff case has no reference: how far the two integrators' results lie apart */
+    const double stiff_difference = max_error(cs[N_CS - 2].x, cs[N_CS - 1].x);
     const double rtol = fmu_relative_tolerance((FmuInstance *)slave);
     fmi2FreeInstance(slave);
     fmi2FreeInstance(ctx.me);
@@ -368,14 +420,20 @@ int main(int argc, char **argv) {
         printf("},\n  \"chain_calls\": %d,\n  \"repeats\": %d,\n", CHAIN_CALLS, repeats);
         printf("  \"reference\": {\"method\": \"RK4\", \"h\": %g, \"error_estimate\": %.3g},\n",
                REFERENCE_STEP, ref_error);
-        printf("  \"cosimulation\": [\n");
-        for (int j = 0; j < 2; j++) {
-            printf("    {\"h\": %g, \"rtol\": %g, \"sim_s_per_wall_s\": %.5g, \"cvode_steps_per_s\": %.6g, "
-                   "\"cvode_rhs_per_s\": %.6g, \"cvode_jacobians_per_s\": %.6g, \"error\": %.3g,\n",
-                   cs[j].h, rtol, cs[j].speed, cs[j].steps, cs[j].rhs, cs[j].jacobians, cs[j].error);
-            printf("     \"rk4\": {\"steps\": %ld, \"h\": %.6g, \"error\": %.3g, \"sim_s_per_wall_s\": %.5g, "
-                   "\"rhs_per_s\": %.6g}}%s\n",
-                   rk4[j].steps, rk4[j].h, rk4[j].error, rk4[j].speed, rk4[j].rhs_per_second, j ? "" : ",");
+        printf("  \"rtol\": %g,\n  \"stiff_difference\": %.3g,\n  \"cosimulation\": [\n", rtol, stiff_difference);
+        for (int j = 0; j < N_CS; j++) {
+            printf("    {\"case\": \"%s\", \"m1\": %g, \"fp\": %g, \"stop\": %g, \"integrator\": \"%s\", "
+                   "\"h\": %g, \"sim_s_per_wall_s\": %.5g, \"steps_per_s\": %.6g, \"rejected_per_s\": %.6g, "
+                   "\"rhs_per_s\": %.6g, \"jacobians_per_s\": %.6g",
+                   cs[j].cs_case->name, cs[j].cs_case->m1, cs[j].cs_case->fp, cs[j].cs_case->stop,
+                   cs[j].integrator == FMU_INTEGRATOR_CVODE ? "cvode" : "explicit", cs[j].h, cs[j].speed,
+                   cs[j].steps, cs[j].rejected, cs[j].rhs, cs[j].jacobians);
+            if (isfinite(cs[j].error)) printf(", \"error\": %.3g", cs[j].error);
+            if (j < N_RK4)
+                printf(",\n     \"rk4\": {\"steps\": %ld, \"h\": %.6g, \"error\": %.3g, \"sim_s_per_wall_s\": %.5g, "
+                       "\"rhs_per_s\": %.6g}",
+                       rk4[j].steps, rk4[j].h, rk4[j].error, rk4[j].speed, rk4[j].rhs_per_second);
+            printf("}%s\n", j + 1 < N_CS ? "," : "");
         }
         printf("  ],\n  \"final_state\": {\n");
         print_state("reference", ref, ",");
@@ -389,13 +447,18 @@ int main(int argc, char **argv) {
     for (int v = 0; v < N_VARIANTS; v++)
         printf("  %-22s %8.1f ns/call  %5.2fx closed form\n", variants[v].name, ns_median[v],
                ns_median[v] / ns_median[0]);
-    printf("co-simulation, 10 s swing from the default start, rtol %g (reference: RK4 h = %g s, "
-           "its error ~%.1e)\n", rtol, REFERENCE_STEP, ref_error);
-    printf("  %-8s %12s %12s %12s %12s %10s | %-24s\n", "h", "sim s/wall s", "steps/s", "rhs/s", "jac/s",
-           "error", "RK4 at the same error");
-    for (int j = 0; j < 2; j++)
-        printf("  %-8g %12.4g %12.0f %12.0f %12.0f %10.2e | h = %.3g s: error %.2e, %.4g sim s/wall s, %.0f rhs/s\n",
-               cs[j].h, cs[j].speed, cs[j].steps, cs[j].rhs, cs[j].jacobians, cs[j].error, rk4[j].h,
-               rk4[j].error, rk4[j].speed, rk4[j].rhs_per_second);
+    printf("co-simulation, rtol %g (swing: 10 s from the default start, reference RK4 h = %g s, its error "
+           "~%.1e; stiff: fp = %g, m1 = %g, %g s)\n", rtol, REFERENCE_STEP, ref_error, stiff.fp, stiff.m1, stiff.stop);
+    printf("  %-6s %-9s %-6s %12s %10s %10s %10s %10s\n", "case", "integr.", "h", "sim s/wall s", "steps/s",
+           "rhs/s", "jac/s", "error");
+    for (int j = 0; j < N_CS; j++) {
+        printf("  %-6s %-9s %-6g %12.4g %10.0f %10.0f %10.0f %10.2e\n", cs[j].cs_case->name,
+               cs[j].integrator == FMU_INTEGRATOR_CVODE ? "cvode" : "explicit", cs[j].h, cs[j].speed, cs[j].steps,
+               cs[j].rhs, cs[j].jacobians, cs[j].error);
+        if (j < N_RK4)
+            printf("  %-6s %-9s %-6.3g %12.4g %10.0f %10.0f %10s %10.2e  (RK4 at the same error)\n", "", "RK4",
+                   rk4[j].h, rk4[j].speed, 1.0 / rk4[j].h, rk4[j].rhs_per_second, "-", rk4[j].error);
+    }
+    printf("  stiff case: the two integrators' final states differ by %.2e\n", stiff_difference);
     return 0;
 }

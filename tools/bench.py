@@ -6,8 +6,10 @@ compiler flags), and measures, in one run so that ratios hold on a noisy machine
   derivatives     ns per call (bench/bench.c: closed form, sc_forward_dynamics, the
                   FMI path) and instructions per call under callgrind, counting only
                   the function of interest (--toggle-collect), libm's sincos apart
-  co-simulation   simulated s per wall s at 1 ms and 10 ms communication steps, CVODE's
-                  counters per simulated s and error, and RK4 at the same error
+  co-simulation   simulated s per wall s at 1 ms and 10 ms communication steps for both
+                  integrators (explicit Dormand-Prince, CVODE BDF), their counters per
+                  simulated s and error, RK4 at the explicit integrator's error, the stiff
+                  case (fp = 1e5, m1 = 0.05) on both, and instructions per default 1 ms doStep
   FMPy            wall time of fmpy.simulate_fmu (ME with CVode, CS) over 10 s, and the
                   share of it spent inside FMU calls (every FMI function of the instance
                   wrapped with a timer; the ctypes call's own cost is measured on a
@@ -51,6 +53,7 @@ VARIANTS = {                     # bench --calls VARIANT: the functions callgrin
     "newton_euler": ["cartpole_forward_dynamics"],
     "newton_euler_any_shape": ["sc_forward_dynamics"],
     "fmi2": ["fmi2SetContinuousStates", "fmi2GetDerivatives"],
+    "cs_step": ["fmi2DoStep"],   # one default 1 ms Co-Simulation step, everything inside it
 }
 
 
@@ -63,30 +66,25 @@ def say(message: str) -> None:
 # ---------------------------------------------------------------------------
 
 
-def compile_bench(build: ModuleType, shipped: bool = True) -> tuple[Path, str]:
-    """bench/bench.c + bench/closed_form.c + the CartPole FMU's sources, with its flags:
-    those of the shipped binary (CVODE), or with shipped=False those the model
-    description lists (the portable integrator of source builds)."""
+def compile_bench(build: ModuleType) -> Path:
+    """bench/bench.c + bench/closed_form.c + the CartPole FMU's sources, with the flags of
+    the shipped binary (CVODE linked in)."""
     import codegen
 
     model = build.MODELS[0]
     gen_dir = OUT / "gen"
     parsed = codegen.generate(model.xml, gen_dir)
-    sources = build.model_sources(model, parsed, gen_dir)
-    portability = getattr(build, "portability", None)
-    if shipped and hasattr(portability, "binary_sources"):
-        sources = portability.binary_sources(sources, model.needs_cvode)
+    sources = build.portability.binary_sources(build.model_sources(model, parsed, gen_dir), model.needs_cvode)
     sundials_include, archives = build.sundials()
     includes = [f"-I{d}" for d in [BENCH_SRC, gen_dir, *model.source_dirs, build.fmi_headers()]]
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
-    exe = OUT / ("bench" if shipped else "bench_source_build")
+    exe = OUT / "bench"
     cmd = [build.compiler(), *build.CFLAGS, *includes, str(BENCH_SRC / "bench.c"), str(BENCH_SRC / "closed_form.c"),
            *map(str, sources), "-o", str(exe), *map(str, archives), "-lm"]
     subprocess.run(cmd, check=True, cwd=ROOT)
-    integrator = next((p.name for p in sources if p.name.startswith("ode_")), "?")
-    say(f"compiled {exe.relative_to(ROOT)} from bench/ and {len(sources)} FMU sources (integrator {integrator})")
-    return exe, integrator
+    say(f"compiled {exe.relative_to(ROOT)} from bench/ and {len(sources)} FMU sources")
+    return exe
 
 
 def run_bench(exe: Path, repeats: int) -> dict:
@@ -217,7 +215,7 @@ def fmpy_end_to_end(fmu_path: Path, repeats: int) -> list[dict]:
     runs = [
         ("ModelExchange", "ME, FMPy CVode rtol 1e-5 (its default)", {"relative_tolerance": None}),
         ("ModelExchange", "ME, FMPy CVode rtol 1e-10", {"relative_tolerance": 1e-10}),
-        ("CoSimulation", "CS, CVODE inside the FMU (rtol 1e-12)", {}),
+        ("CoSimulation", "CS, the FMU's explicit integrator (rtol 1e-12)", {}),
     ]
     per_call = _ctypes_call_cost(fmu_path)
     rows = []
@@ -394,24 +392,33 @@ def markdown(r: dict) -> str:
 
     # co-simulation
     ref = r["c"]["reference"]
-    lines += [f"| Co-Simulation, 10 s swing from q2 = 0.1 | simulated s / wall s | integrator steps / sim s | "
-              f"RHS / sim s | Jacobians / sim s | error at 10 s |", "|---|---:|---:|---:|---:|---:|"]
+    step_i = cg.get("cs_step", {}).get("instructions_per_call")
+    lines += [f"| Co-Simulation (rtol {r['c']['rtol']:g}) | simulated s / wall s | integrator steps / sim s | "
+              "rejected / sim s | RHS / sim s | Jacobians / sim s | error at 10 s |",
+              "|---|---:|---:|---:|---:|---:|---:|"]
+    names = {"explicit": "`integrator = 1` (explicit, Dormand–Prince 5(4))",
+             "cvode": "`integrator = 2` (cvode, CVODE BDF)"}
     for cs in r["c"]["cosimulation"]:
-        lines.append(f"| binaries' `{r['c'].get('integrator', '?')}` (rtol {cs['rtol']:g}), h = {cs['h'] * 1000:g} ms | "
-                     f"{cs['sim_s_per_wall_s']:.0f} | "
-                     f"{cs['cvode_steps_per_s']:.0f} | {cs['cvode_rhs_per_s']:.0f} | "
-                     f"{cs['cvode_jacobians_per_s']:.0f} | {cs['error']:.1e} |")
-        k = cs["rk4"]
-        lines.append(f"| RK4, h = {k['h'] * 1000:.3g} ms (error ≤ CVODE's at {cs['h'] * 1000:g} ms) | "
-                     f"{k['sim_s_per_wall_s']:.0f} | {1 / k['h']:.0f} | {k['rhs_per_s']:.0f} | – | {k['error']:.1e} |")
-    for cs in (r.get("c_source_build") or {}).get("cosimulation", []):
-        lines.append(f"| source builds' `{r['c_source_build']['integrator']}` (rtol {cs['rtol']:g}), "
-                     f"h = {cs['h'] * 1000:g} ms | "
-                     f"{cs['sim_s_per_wall_s']:.0f} | {cs['cvode_steps_per_s']:.0f} | {cs['cvode_rhs_per_s']:.0f} | "
-                     f"{cs['cvode_jacobians_per_s']:.0f} | {cs['error']:.1e} |")
+        what = ("10 s swing" if cs["case"] == "swing"
+                else f"stiff: fp = {cs['fp']:g}, m1 = {cs['m1']:g}, {cs['stop']:g} s")
+        lines.append(f"| {what}, {names[cs['integrator']]}, h = {cs['h'] * 1000:g} ms | {cs['sim_s_per_wall_s']:.0f} | "
+                     f"{cs['steps_per_s']:.0f} | {cs['rejected_per_s']:.0f} | {cs['rhs_per_s']:.0f} | "
+                     f"{cs['jacobians_per_s']:.0f} | {_f(cs.get('error'), '.1e')} |")
+        k = cs.get("rk4")
+        if k:
+            lines.append(f"| RK4 on the FMI derivatives, h = {k['h'] * 1000:.3g} ms (error ≤ the row above) | "
+                         f"{k['sim_s_per_wall_s']:.0f} | {1 / k['h']:.0f} | – | {k['rhs_per_s']:.0f} | – | "
+                         f"{k['error']:.1e} |")
+    rows = {(cs["case"], cs["integrator"], cs["h"]): cs for cs in r["c"]["cosimulation"]}
+    speedup = rows[("swing", "explicit", 1e-3)]["sim_s_per_wall_s"] / rows[("swing", "cvode", 1e-3)]["sim_s_per_wall_s"]
     lines += ["", f"Error: max over the four states of |x(10 s) − x_ref(10 s)|, reference RK4 at h = {ref['h']:g} s "
               f"(its own error ~{ref['error_estimate']:.0e}, from halving the step). RK4 runs on the same FMI "
-              "derivatives; its step is the largest 10 s / n with an error no larger than CVODE's.", ""]
+              "derivatives; its step is the largest 10 s / n with an error no larger than the explicit integrator's. "
+              f"At 1 ms the default integrator simulates {speedup:.0f}× as fast as `integrator = 2`. "
+              f"One default 1 ms `fmi2DoStep` costs {_f(step_i, '.0f')} instructions (callgrind, everything inside "
+              f"the call), {_f(step_i / base_i if step_i and base_i else None, '.1f')}× one closed-form derivative. "
+              "In the stiff case the two integrators' final states differ by "
+              f"{r['c']['stiff_difference']:.1e}.", ""]
 
     # FMPy
     f = [row for row in r.get("fmpy", []) if "label" in row]
@@ -479,19 +486,13 @@ def main(argv: list[str], build: ModuleType) -> int:
             return 1
     OUT.mkdir(parents=True, exist_ok=True)
     try:
-        exe, integrator = compile_bench(build)
-        source_build, source_integrator = compile_bench(build, shipped=False)
+        exe = compile_bench(build)
     except (build.BuildError, subprocess.CalledProcessError) as e:
         print(f"[bench] error: {e}", file=sys.stderr)
         return 1
     repeats = 5 if args.quick else 21
     say("C benchmark: derivatives, co-simulation, RK4")
     results = {"machine": machine(build), "c": run_bench(exe, repeats)}
-    results["c"]["integrator"] = integrator
-    if source_integrator != integrator:
-        # the integrator of source builds (ode_portable.c), when the XML lists another one
-        results["c_source_build"] = {"integrator": source_integrator,
-                                     "cosimulation": run_bench(source_build, 5)["cosimulation"]}
     say("callgrind: instructions per call")
     results["callgrind"] = count_instructions(exe)
     say("FMPy end to end")

@@ -16,6 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 TYPES = ("Real", "Integer", "Boolean")
+# FMI 2.0 Enumerations are Integers with named values: they share the Integer value references
+# and storage (fmi2GetInteger), and FMI 3.0 reads them with fmi3GetInt64
+STORAGE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
 
 # FMI 2.0, section 2.2.7: the value of `initial` when the attribute is absent
 DEFAULT_INITIAL = {
@@ -43,6 +46,7 @@ class Variable:
     start: float
     nominal: float
     derivative_of: int | None  # 1-based index of the state, for derivatives
+    declared_type: str | None = None  # the Enumeration's SimpleType
 
 
 @dataclass
@@ -79,11 +83,12 @@ def parse(xml_path: Path) -> Model:
                 if f.get("name") not in sources:
                     sources.append(f.get("name"))
 
+    enumerations = {t.get("name") for t in root.iter("SimpleType") if t.find("Enumeration") is not None}
     variables = []
     for sv in root.find("ModelVariables").findall("ScalarVariable"):
-        type_element = next((child for child in sv if child.tag in TYPES), None)
+        type_element = next((child for child in sv if child.tag in STORAGE), None)
         if type_element is None:
-            raise ModelDescriptionError(f"{sv.get('name')}: only Real, Integer and Boolean are supported")
+            raise ModelDescriptionError(f"{sv.get('name')}: only Real, Integer, Enumeration and Boolean are supported")
         causality = sv.get("causality", "local")
         variability = sv.get("variability", "continuous" if type_element.tag == "Real" else "discrete")
         initial = sv.get("initial") or DEFAULT_INITIAL.get((causality, variability))
@@ -92,9 +97,13 @@ def parse(xml_path: Path) -> Model:
         start = type_element.get("start", "0")
         start_value = {"true": 1.0, "false": 0.0}.get(start, None)
         derivative = type_element.get("derivative")
+        declared_type = type_element.get("declaredType") if type_element.tag == "Enumeration" else None
+        if type_element.tag == "Enumeration" and declared_type not in enumerations:
+            raise ModelDescriptionError(f"{sv.get('name')}: declaredType {declared_type!r} is not an Enumeration "
+                                        "of the TypeDefinitions")
         variables.append(Variable(
             name=sv.get("name"),
-            type=type_element.tag,
+            type=STORAGE[type_element.tag],
             vr=int(sv.get("valueReference")),
             causality=causality,
             variability=variability,
@@ -102,6 +111,7 @@ def parse(xml_path: Path) -> Model:
             start=start_value if start_value is not None else float(start),
             nominal=float(type_element.get("nominal", "1")),
             derivative_of=int(derivative) if derivative else None,
+            declared_type=declared_type,
         ))
 
     for t in TYPES:
@@ -157,11 +167,13 @@ def render_source(model: Model) -> str:
     for v in by_type:
         causality = "FMU_" + re.sub(r"(?<!^)([A-Z])", r"_\1", v.causality).upper()
         initial = "FMU_INITIAL_NONE" if v.initial == "none" else "FMU_" + v.initial.upper()
+        enumeration = "true" if v.declared_type else "false"
         rows.append(f'    {{"{v.name}", FMU_{v.type.upper()}, {v.vr}u, {causality}, '
-                    f"FMU_{v.variability.upper()}, {initial}, {_c_double(v.start)}}},")
+                    f"FMU_{v.variability.upper()}, {initial}, {_c_double(v.start)}, {enumeration}}},")
     state_vrs = [model.variables[d.derivative_of - 1].vr for d in states]
     nominals = [model.variables[d.derivative_of - 1].nominal for d in states]
     tolerance = next((v.vr for v in model.variables if v.name == "rtol" and v.type == "Real"), -1)
+    integrator = next((v.vr for v in model.variables if v.name == "integrator" and v.declared_type), -1)
     count = {t: sum(v.type == t for v in model.variables) for t in TYPES}
 
     def array(ctype, name, values):
@@ -191,7 +203,7 @@ def render_source(model: Model) -> str:
         f"    state_vr, derivative_vr, state_nominal, {len(states)},",
         f"    log_categories, {len(model.log_categories)},",
         f"    {'true' if model.model_exchange else 'false'}, {'true' if model.co_simulation else 'false'},",
-        f"    {tolerance},",
+        f"    {tolerance}, {integrator},",
         f"    {'true' if model.directional_derivatives else 'false'}, {'true' if model.fmu_state else 'false'},",
         "};",
         "",

@@ -3,7 +3,9 @@ FMI 2.0 modelDescription.xml, so that names, units, start values and structure a
 
 The FMI 2.0 XML stays the one source of truth. This module translates it:
 
-- ``ScalarVariable`` + ``Real``/``Integer``/``Boolean`` become ``Float64``/``Int32``/``Boolean``;
+- ``ScalarVariable`` + ``Real``/``Integer``/``Boolean``/``Enumeration`` become
+  ``Float64``/``Int32``/``Boolean``/``Enumeration`` (read with fmi3GetInt64), and an FMI 2.0
+  ``SimpleType`` with an ``Enumeration`` becomes an ``EnumerationType``;
 - value references: FMI 3.0 wants them unique over all types, FMI 2.0 numbers each type
   from 0. The FMI 3.0 value reference of a variable is its position in the C variable table
   (tools/codegen.py sorts it by type, then FMI 2.0 value reference): Real vr k keeps k,
@@ -30,7 +32,7 @@ from pathlib import Path
 
 import codegen
 
-FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Enumeration": "Enumeration"}
 FMI3_API_SOURCE = "fmi3_api.c"
 FMI2_API_SOURCE = "fmi2_api.c"
 
@@ -56,7 +58,7 @@ CS_FLAGS = {
 VARIABLE_ATTRIBUTES = ["name", "valueReference", "description", "causality", "variability",
                        "canHandleMultipleSetPerTimeInstant", "initial"]
 TYPE_ATTRIBUTES = ["quantity", "unit", "displayUnit", "relativeQuantity", "unbounded", "min", "max", "nominal",
-                   "start", "derivative", "reinit"]
+                   "start", "derivative", "reinit", "declaredType"]
 
 
 class ModelDescriptionError(codegen.ModelDescriptionError):
@@ -99,8 +101,8 @@ def _variable(sv: ET.Element, refs: dict[str, int], by_index: list[str]) -> ET.E
     _check_known(sv, VARIABLE_ATTRIBUTES, f"variable {sv.get('name')}")
     typed = [child for child in sv if child.tag in FMI3_TYPE]
     if len(typed) != 1 or len(sv) != 1:
-        raise ModelDescriptionError(f"variable {sv.get('name')}: only one Real, Integer or Boolean element is "
-                                    "translated (no String, Enumeration, annotations)")
+        raise ModelDescriptionError(f"variable {sv.get('name')}: only one Real, Integer, Enumeration or Boolean "
+                                    "element is translated (no String, annotations)")
     kind = typed[0]
     _check_known(kind, TYPE_ATTRIBUTES, f"variable {sv.get('name')}")
     out = ET.Element(FMI3_TYPE[kind.tag])
@@ -113,6 +115,23 @@ def _variable(sv: ET.Element, refs: dict[str, int], by_index: list[str]) -> ET.E
             if name == "derivative":
                 value = str(refs[by_index[int(value) - 1]])
             out.set(name, value)
+    return out
+
+
+def _type_definitions(types2: ET.Element) -> ET.Element:
+    """FMI 2.0 SimpleTypes to FMI 3.0 type definitions: Enumerations only."""
+    out = ET.Element("TypeDefinitions")
+    for simple in types2:
+        enumeration = simple.find("Enumeration")
+        if simple.tag != "SimpleType" or enumeration is None or len(simple) != 1:
+            raise ModelDescriptionError(f"TypeDefinitions: {simple.tag} {simple.get('name')} is not translated "
+                                        "(Enumerations only)")
+        _check_known(simple, ["name", "description"], f"SimpleType {simple.get('name')}")
+        _check_known(enumeration, ["quantity"], f"SimpleType {simple.get('name')}")
+        element = ET.SubElement(out, "EnumerationType", **simple.attrib, **enumeration.attrib)
+        for item in enumeration.findall("Item"):
+            _check_known(item, ["name", "value", "description"], f"SimpleType {simple.get('name')} item")
+            ET.SubElement(element, "Item", **item.attrib)
     return out
 
 
@@ -135,8 +154,6 @@ def model_description(fmi2_xml: Path) -> str:
     """The FMI 3.0 modelDescription.xml (text) of the model whose FMI 2.0 XML is fmi2_xml."""
     model = codegen.parse(fmi2_xml)
     root2 = ET.parse(fmi2_xml).getroot()
-    if root2.find("TypeDefinitions") is not None:
-        raise ModelDescriptionError(f"{fmi2_xml}: TypeDefinitions are not translated")
     refs = value_references(model)
     variables2 = root2.find("ModelVariables").findall("ScalarVariable")
     by_index = [sv.get("name") for sv in variables2]
@@ -159,10 +176,11 @@ def model_description(fmi2_xml: Path) -> str:
         out.set("hasEventMode", "true")
         root.append(out)
 
-    for tag in ("UnitDefinitions", "LogCategories", "DefaultExperiment"):
+    for tag in ("UnitDefinitions", "TypeDefinitions", "LogCategories", "DefaultExperiment"):
         element = root2.find(tag)
-        if element is not None:
-            root.append(element)  # the same schema in FMI 2.0 and 3.0
+        if element is None:
+            continue
+        root.append(_type_definitions(element) if tag == "TypeDefinitions" else element)  # the others: same schema
 
     variables = ET.SubElement(root, "ModelVariables")
     ET.SubElement(variables, "Float64", name="time", valueReference=str(refs["time"]), causality="independent",

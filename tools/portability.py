@@ -13,12 +13,15 @@ For every model of build.MODELS this adds
   (with win64), ``sources/`` with ``buildDescription.xml``, ``documentation/``. The same sources as
   FMI 2.0, with fmu_src/fmi3/fmi3_api.c in place of fmu_src/fmi2/fmi2_api.c.
 
-The integrator, one rule: the model descriptions list what a source build compiles, and for
-Co-Simulation with continuous states that is ``ode_portable.c`` (Dormand-Prince 5(4), no
-dependency), since CVODE cannot travel as source. The binaries this project ships are compiled
-with ``ode_cvode.c`` (SUNDIALS CVODE, linked statically) in its place: ``binary_sources`` makes
-that one substitution, for every platform. So the XML that is packaged is the XML of the
-repository, byte for byte, and ``sources/`` builds as it is (tests/test_source_build.py).
+The integrators, one rule: the model descriptions list what a source build compiles. That is
+``ode_explicit.c`` (Dormand-Prince 5(4), the default Co-Simulation integrator, no dependency)
+and ``ode_cvode_unavailable.c``, which stands in for CVODE, since SUNDIALS cannot travel as
+source: a source build refuses ``integrator = 2 (cvode)`` with a message. The binaries this
+project ships are compiled with ``ode_cvode.c`` (SUNDIALS CVODE, linked statically) in place of
+the stand-in: ``binary_sources`` makes that one substitution, for every platform. So the XML
+that is packaged is the XML of the repository, byte for byte, ``sources/`` builds as it is, and
+with the default integrator a source build computes what the binaries compute, bit for bit
+(tests/test_source_build.py).
 """
 
 from __future__ import annotations
@@ -33,7 +36,7 @@ import cross
 import docgen
 import fmi3_description
 
-PORTABLE_INTEGRATOR = "ode_portable.c"
+CVODE_STAND_IN = "ode_cvode_unavailable.c"
 CVODE_INTEGRATOR = "ode_cvode.c"
 # mingw-w64's C99 stdio (%zu and friends on msvcrt), linked statically from libmingwex
 WIN_CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1"]
@@ -74,10 +77,10 @@ def platforms(args) -> list[Platform]:
 
 def binary_sources(sources: list[Path], needs_cvode: bool) -> list[Path]:
     """The sources a shipped binary is compiled from: the listed ones, with CVODE in place of
-    the portable integrator when the model needs one."""
+    its stand-in when the model needs it."""
     if not needs_cvode:
         return list(sources)
-    return [p.with_name(CVODE_INTEGRATOR) if p.name == PORTABLE_INTEGRATOR else p for p in sources]
+    return [p.with_name(CVODE_INTEGRATOR) if p.name == CVODE_STAND_IN else p for p in sources]
 
 
 def fmi3_model(build: ModuleType, model):
@@ -198,8 +201,9 @@ def write_fmi3(build: ModuleType, model, parsed, gen_dir: Path, cc: str, fmi_inc
         compile_binary(build, model3, sources, gen_dir, fmi_include, platform, binary, cc)
         _check(build, binary, platform, "fmi3")
         entries.append((f"binaries/{platform.fmi3_folder}/{binary.name}", binary.read_bytes()))
-    description = ("the Co-Simulation integrator of this source build is ode_portable.c (Dormand-Prince 5(4)); "
-                   "the binaries of the FMU use SUNDIALS CVODE" if model.needs_cvode else None)
+    description = ("a source build has the default Co-Simulation integrator, ode_explicit.c (Dormand-Prince "
+                   "5(4)); integrator = 2 (SUNDIALS CVODE) is in the binaries of the FMU only"
+                   if model.needs_cvode else None)
     entries.append(("sources/buildDescription.xml",
                     fmi3_description.build_description(model.identifier, names, description).encode()))
     entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *build.headers_of(model3, gen_dir)]]

@@ -56,34 +56,48 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     return true;
 }
 
+bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log) {
+    CartPoleWorkspace *w = workspace;
+    const double *r = values->real;
+    const double tau[2] = {r[VR_tau1], r[VR_tau2]};
+    /* x = (q1, q2, qd1, qd2), the order of the states in the model description */
+    if (!w->algorithms->forward_dynamics(&w->chain, &w->data, x, x + 2, tau, dx + 2)) {
+        fmu_log_error(log, "the mass matrix is not positive definite at q2 = %g", x[1]);
+        return false;
+    }
+    /* huge but finite states can still overflow: say so */
+    if (!isfinite(dx[2]) || !isfinite(dx[3])) {
+        fmu_log_error(log, "the result is not finite (q1 = %g, q2 = %g, qd1 = %g, qd2 = %g, tau1 = %g, tau2 = %g)",
+                      x[0], x[1], x[2], x[3], tau[0], tau[1]);
+        return false;
+    }
+    dx[0] = x[2];
+    dx[1] = x[3];
+    return true;
+}
+
 bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstance *log) {
     CartPoleWorkspace *w = workspace;
     double *r = values->real;
-    const double q[2] = {r[VR_q1], r[VR_q2]};
-    const double qd[2] = {r[VR_qd1], r[VR_qd2]};
-    const double tau[2] = {r[VR_tau1], r[VR_tau2]};
-    double qdd[2], tip[3] = {0.0, 0.0, 0.0}, energy = 0.0;
+    const double x[4] = {r[VR_q1], r[VR_q2], r[VR_qd1], r[VR_qd2]};
+    double dx[4], tip[3] = {0.0, 0.0, 0.0}, energy = 0.0;
 
-    if (!w->algorithms->forward_dynamics(&w->chain, &w->data, q, qd, tau, qdd)) {
-        fmu_log_error(log, "the mass matrix is not positive definite at q2 = %g", q[1]);
-        return false;
-    }
+    if (!model_derivatives(workspace, values, x, dx, log)) return false;
     if (outputs) {
         const double tip_in_pole[3] = {r[VR_l], 0.0, 0.0};
         w->algorithms->point_position(&w->chain, &w->data, 1, tip_in_pole, tip);
-        energy = w->algorithms->energy(&w->chain, &w->data, qd);
+        energy = w->algorithms->energy(&w->chain, &w->data, x + 2);
+        /* keep the last good values when an output overflows */
+        if (!isfinite(energy) || !isfinite(tip[0]) || !isfinite(tip[2])) {
+            fmu_log_error(log, "the result is not finite (q1 = %g, q2 = %g, qd1 = %g, qd2 = %g, tau1 = %g, "
+                          "tau2 = %g)", x[0], x[1], x[2], x[3], r[VR_tau1], r[VR_tau2]);
+            return false;
+        }
     }
-
-    /* huge but finite states can still overflow: say so, and keep the last good values */
-    if (!isfinite(qdd[0]) || !isfinite(qdd[1]) || !isfinite(energy) || !isfinite(tip[0]) || !isfinite(tip[2])) {
-        fmu_log_error(log, "the result is not finite (q1 = %g, q2 = %g, qd1 = %g, qd2 = %g, tau1 = %g, tau2 = %g)",
-                      q[0], q[1], qd[0], qd[1], tau[0], tau[1]);
-        return false;
-    }
-    r[VR_der_q1] = qd[0];
-    r[VR_der_q2] = qd[1];
-    r[VR_der_qd1] = qdd[0];
-    r[VR_der_qd2] = qdd[1];
+    r[VR_der_q1] = dx[0];
+    r[VR_der_q2] = dx[1];
+    r[VR_der_qd1] = dx[2];
+    r[VR_der_qd2] = dx[3];
     if (outputs) {
         r[VR_E] = energy;
         r[VR_tip_x] = tip[2];   /* along the rail, z0 */
@@ -93,7 +107,7 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
 }
 
 bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log) {
-    /* purely continuous: CVODE has done the step */
+    /* never called: no hidden state (model_state_count = 0), the integrator does the step */
     (void)workspace;
     (void)values;
     (void)t;

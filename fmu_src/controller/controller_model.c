@@ -102,6 +102,16 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
     return true;
 }
 
+bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log) {
+    /* never called: no continuous states */
+    (void)workspace;
+    (void)values;
+    (void)x;
+    (void)dx;
+    (void)log;
+    return true;
+}
+
 bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
     (void)values;

@@ -15,7 +15,8 @@
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
       <File name="fmu_state.c"/>
-      <File name="ode_none.c"/>
+      <File name="ode_explicit.c"/>
+      <File name="ode_cvode_unavailable.c"/>
       <File name="care.c"/>
       <File name="control_law.c"/>
       <File name="controller_model.c"/>

@@ -95,8 +95,8 @@ static const char *state_name(FmuState state) {
     }
 }
 
-static bool allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
-    return fmu_call_allowed(inst, mask, only, state_name(inst->state));
+static inline bool allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
+    return fmu_call_allowed(inst, mask, only, state_name);
 }
 
 /* A failure of the model: the simulation cannot go on with this instance. */
@@ -585,9 +585,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     BEGIN(fmi2GetDerivatives, ME_ONLY)
     if (!fmu_state_array_valid(inst, derivatives, nx, "derivatives")) return fmi2Error;
-    if (!fmu_update_derivatives(inst)) return model_failed(inst);
-    for (size_t i = 0; i < nx; i++) derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
-    return fmi2OK;
+    return fmu_get_derivatives(inst, derivatives) ? fmi2OK : model_failed(inst);
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
@@ -639,8 +637,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     const double t = currentCommunicationPoint, h = communicationStepSize;
     if (!fmu_step_arguments_valid(inst, t, h)) return fmi2Error;
     inst->time = t;
-    if (!fmu_advance(inst, h)) return model_failed(inst);
-    return fmi2OK;
+    switch (fmu_advance(inst, h)) {
+    case FMU_ADVANCED: return fmi2OK;
+    case FMU_ADVANCED_WITH_WARNING: return fmi2Warning;
+    default: return model_failed(inst);
+    }
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {

@@ -16,6 +16,7 @@
  * so that a source build with FMI3_FUNCTION_PREFIX gets prefixed names. Those that do
  * not apply to these models (clocks, scheduled execution, configuration mode, types
  * without variables asked for nValueReferences > 0) return fmi3Error with a message. */
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -48,9 +49,11 @@
 #define MASK_fmi3Reset ANY_LIVE_STATE
 #define MASK_fmi3GetFloat64 READABLE
 #define MASK_fmi3GetInt32 READABLE
+#define MASK_fmi3GetInt64 READABLE
 #define MASK_fmi3GetBoolean READABLE
 #define MASK_fmi3SetFloat64 (SETTABLE_DISCRETE | FMU_CONTINUOUS_TIME_MODE)
 #define MASK_fmi3SetInt32 SETTABLE_DISCRETE
+#define MASK_fmi3SetInt64 SETTABLE_DISCRETE
 #define MASK_fmi3SetBoolean SETTABLE_DISCRETE
 #define MASK_TYPE_WITHOUT_VARIABLES ANY_LIVE_STATE
 #define MASK_fmi3GetFMUState ANY_LIVE_STATE
@@ -103,8 +106,8 @@ static const char *state_name(FmuState state) {
     }
 }
 
-static bool allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
-    return fmu_call_allowed(inst, mask, only, state_name(inst->state));
+static inline bool allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
+    return fmu_call_allowed(inst, mask, only, state_name);
 }
 
 /* A failure of the model: the simulation cannot go on with this instance. */
@@ -352,8 +355,21 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
 
 /* ---- value references ---- */
 
-static const char *type_name(FmuType type) {
-    return type == FMU_REAL ? "Float64" : type == FMU_INTEGER ? "Int32" : "Boolean";
+/* The FMI 3.0 type of a variable, by which its getter and setter are chosen: an FMI 2.0
+ * Integer is an Int32, an Enumeration is read and written as Int64. */
+typedef enum { FMI3_FLOAT64, FMI3_INT32, FMI3_INT64, FMI3_BOOLEAN } Fmi3Type;
+
+static Fmi3Type fmi3_type(const FmuVariable *v) {
+    switch (v->type) {
+    case FMU_REAL: return FMI3_FLOAT64;
+    case FMU_INTEGER: return v->enumeration ? FMI3_INT64 : FMI3_INT32;
+    default: return FMI3_BOOLEAN;
+    }
+}
+
+static const char *type_name(Fmi3Type type) {
+    static const char *const names[] = {"Float64", "Int32", "Int64", "Boolean"};
+    return names[type];
 }
 
 static const char *causality_name(FmuCausality causality) {
@@ -393,7 +409,7 @@ static bool settable(const FmuInstance *inst, const FmuVariable *v) {
 
 /* Resolve and check all value references before anything is read or written, so a refused
  * call changes nothing. `time` is a Float64 that can be read, never set. */
-static bool check_references(FmuInstance *inst, FmuType type, const fmi3ValueReference vr[], size_t nvr,
+static bool check_references(FmuInstance *inst, Fmi3Type type, const fmi3ValueReference vr[], size_t nvr,
                              const void *values, size_t n_values, bool for_setting) {
     if (nvr == 0 && n_values == 0) return true;
     if (!vr || !values) {
@@ -406,7 +422,7 @@ static bool check_references(FmuInstance *inst, FmuType type, const fmi3ValueRef
     }
     for (size_t k = 0; k < nvr; k++) {
         const FmuVariable *v = variable_of(inst, vr[k]);
-        if (type == FMU_REAL && vr[k] == time_vr(inst)) {
+        if (type == FMI3_FLOAT64 && vr[k] == time_vr(inst)) {
             if (!for_setting) continue;
             fmu_log(inst, FMU_LOG_ERROR, "time (vr %u) is the independent variable: it cannot be set", vr[k]);
             return false;
@@ -415,9 +431,9 @@ static bool check_references(FmuInstance *inst, FmuType type, const fmi3ValueRef
             fmu_log(inst, FMU_LOG_ERROR, "unknown value reference %u", vr[k]);
             return false;
         }
-        if (v->type != type) {
-            fmu_log(inst, FMU_LOG_ERROR, "vr %u is %s, a %s variable, not %s", vr[k], v->name, type_name(v->type),
-                    type_name(type));
+        if (fmi3_type(v) != type) {
+            fmu_log(inst, FMU_LOG_ERROR, "vr %u is %s, a %s variable, not %s", vr[k], v->name,
+                    type_name(fmi3_type(v)), type_name(type));
             return false;
         }
         if (for_setting && !settable(inst, v)) {
@@ -455,7 +471,7 @@ static fmi3Status apply_written(FmuInstance *inst) {
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Float64 values[], size_t nValues) {
     BEGIN(fmi3GetFloat64, 0)
-    if (!check_references(inst, FMU_REAL, valueReferences, nValueReferences, values, nValues, false))
+    if (!check_references(inst, FMI3_FLOAT64, valueReferences, nValueReferences, values, nValues, false))
         return fmi3Error;
     if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++) {
@@ -468,7 +484,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         fmi3Int32 values[], size_t nValues) {
     BEGIN(fmi3GetInt32, 0)
-    if (!check_references(inst, FMU_INTEGER, valueReferences, nValueReferences, values, nValues, false))
+    if (!check_references(inst, FMI3_INT32, valueReferences, nValueReferences, values, nValues, false))
         return fmi3Error;
     if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++)
@@ -476,10 +492,21 @@ fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
     return fmi3OK;
 }
 
+fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        fmi3Int64 values[], size_t nValues) {
+    BEGIN(fmi3GetInt64, 0)
+    if (!check_references(inst, FMI3_INT64, valueReferences, nValueReferences, values, nValues, false))
+        return fmi3Error;
+    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++)
+        values[k] = (fmi3Int64)inst->values.integer[variable_of(inst, valueReferences[k])->vr];
+    return fmi3OK;
+}
+
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Boolean values[], size_t nValues) {
     BEGIN(fmi3GetBoolean, 0)
-    if (!check_references(inst, FMU_BOOLEAN, valueReferences, nValueReferences, values, nValues, false))
+    if (!check_references(inst, FMI3_BOOLEAN, valueReferences, nValueReferences, values, nValues, false))
         return fmi3Error;
     if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++)
@@ -490,7 +517,7 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           const fmi3Float64 values[], size_t nValues) {
     BEGIN(fmi3SetFloat64, 0)
-    if (!check_references(inst, FMU_REAL, valueReferences, nValueReferences, values, nValues, true))
+    if (!check_references(inst, FMI3_FLOAT64, valueReferences, nValueReferences, values, nValues, true))
         return fmi3Error;
     /* inputs and states must be finite at once; parameters are judged as a whole in
      * fmi3ExitInitializationMode, where their relations are known */
@@ -512,8 +539,29 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         const fmi3Int32 values[], size_t nValues) {
     BEGIN(fmi3SetInt32, 0)
-    if (!check_references(inst, FMU_INTEGER, valueReferences, nValueReferences, values, nValues, true))
+    if (!check_references(inst, FMI3_INT32, valueReferences, nValueReferences, values, nValues, true))
         return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++) {
+        const FmuVariable *v = variable_of(inst, valueReferences[k]);
+        inst->values.integer[v->vr] = (int)values[k];
+        fmu_touch(inst, v);
+    }
+    return apply_written(inst);
+}
+
+fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+                        const fmi3Int64 values[], size_t nValues) {
+    BEGIN(fmi3SetInt64, 0)
+    if (!check_references(inst, FMI3_INT64, valueReferences, nValueReferences, values, nValues, true))
+        return fmi3Error;
+    /* the value table holds C ints: anything beyond is refused, not truncated into range */
+    for (size_t k = 0; k < nValueReferences; k++) {
+        if (values[k] < INT_MIN || values[k] > INT_MAX) {
+            fmu_log(inst, FMU_LOG_ERROR, "%s = %lld refused: out of range", variable_of(inst, valueReferences[k])->name,
+                    (long long)values[k]);
+            return fmi3Error;
+        }
+    }
     for (size_t k = 0; k < nValueReferences; k++) {
         const FmuVariable *v = variable_of(inst, valueReferences[k]);
         inst->values.integer[v->vr] = (int)values[k];
@@ -525,7 +573,7 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           const fmi3Boolean values[], size_t nValues) {
     BEGIN(fmi3SetBoolean, 0)
-    if (!check_references(inst, FMU_BOOLEAN, valueReferences, nValueReferences, values, nValues, true))
+    if (!check_references(inst, FMI3_BOOLEAN, valueReferences, nValueReferences, values, nValues, true))
         return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++) {
         const FmuVariable *v = variable_of(inst, valueReferences[k]);
@@ -543,7 +591,7 @@ static fmi3Status no_variables(FmuInstance *inst, const char *type, const fmi3Va
     const FmuVariable *v = variable_of(inst, vr[0]);
     if (v)
         fmu_log(inst, FMU_LOG_ERROR, "vr %u is %s, a %s variable: this FMU has no %s variables", vr[0], v->name,
-                type_name(v->type), type);
+                type_name(fmi3_type(v)), type);
     else if (vr[0] == time_vr(inst))
         fmu_log(inst, FMU_LOG_ERROR, "vr %u is time, a Float64 variable: this FMU has no %s variables", vr[0], type);
     else
@@ -574,7 +622,6 @@ NO_VARIABLES_GETTER(fmi3GetUInt8, "UInt8", fmi3UInt8)
 NO_VARIABLES_GETTER(fmi3GetInt16, "Int16", fmi3Int16)
 NO_VARIABLES_GETTER(fmi3GetUInt16, "UInt16", fmi3UInt16)
 NO_VARIABLES_GETTER(fmi3GetUInt32, "UInt32", fmi3UInt32)
-NO_VARIABLES_GETTER(fmi3GetInt64, "Int64", fmi3Int64)
 NO_VARIABLES_GETTER(fmi3GetUInt64, "UInt64", fmi3UInt64)
 NO_VARIABLES_GETTER(fmi3GetString, "String", fmi3String)
 NO_VARIABLES_SETTER(fmi3SetFloat32, "Float32", fmi3Float32, MASK_fmi3SetFloat64)
@@ -583,7 +630,6 @@ NO_VARIABLES_SETTER(fmi3SetUInt8, "UInt8", fmi3UInt8, SETTABLE_DISCRETE)
 NO_VARIABLES_SETTER(fmi3SetInt16, "Int16", fmi3Int16, SETTABLE_DISCRETE)
 NO_VARIABLES_SETTER(fmi3SetUInt16, "UInt16", fmi3UInt16, SETTABLE_DISCRETE)
 NO_VARIABLES_SETTER(fmi3SetUInt32, "UInt32", fmi3UInt32, SETTABLE_DISCRETE)
-NO_VARIABLES_SETTER(fmi3SetInt64, "Int64", fmi3Int64, SETTABLE_DISCRETE)
 NO_VARIABLES_SETTER(fmi3SetUInt64, "UInt64", fmi3UInt64, SETTABLE_DISCRETE)
 NO_VARIABLES_SETTER(fmi3SetString, "String", fmi3String, SETTABLE_DISCRETE)
 
@@ -926,10 +972,7 @@ fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 
                                              size_t nContinuousStates) {
     BEGIN(fmi3GetContinuousStateDerivatives, ME_ONLY)
     if (!fmu_state_array_valid(inst, derivatives, nContinuousStates, "derivatives")) return fmi3Error;
-    if (!fmu_update_derivatives(inst)) return model_failed(inst);
-    for (size_t i = 0; i < nContinuousStates; i++)
-        derivatives[i] = inst->values.real[inst->info->derivative_vr[i]];
-    return fmi3OK;
+    return fmu_get_derivatives(inst, derivatives) ? fmi3OK : model_failed(inst);
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
@@ -1005,7 +1048,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;
     inst->time = t;
-    const bool ok = fmu_advance(inst, h);
+    const FmuAdvance result = fmu_advance(inst, h);
     *lastSuccessfulTime = inst->last_successful_time;
-    return ok ? fmi3OK : model_failed(inst);
+    switch (result) {
+    case FMU_ADVANCED: return fmi3OK;
+    case FMU_ADVANCED_WITH_WARNING: return fmi3Warning;
+    default: return model_failed(inst);
+    }
 }

@@ -50,20 +50,14 @@ void fmu_log_error(FmuInstance *inst, const char *format, ...) {
     va_end(args);
 }
 
-bool fmu_call_allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only, const char *state_description) {
-    if (only == FMU_ME_ONLY && inst->co_simulation) {
+bool fmu_call_refused(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only, const char *state_description) {
+    if (only == FMU_ME_ONLY && inst->co_simulation)
         fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
-        return false;
-    }
-    if (only == FMU_CS_ONLY && !inst->co_simulation) {
+    else if (only == FMU_CS_ONLY && !inst->co_simulation)
         fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
-        return false;
-    }
-    if (!(inst->state & mask)) {
+    else if (!(inst->state & mask))
         fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s", state_description);
-        return false;
-    }
-    return true;
+    return false;
 }
 
 bool fmu_enable_log_category(FmuInstance *inst, const char *category, bool on) {
@@ -86,6 +80,13 @@ static void set_start_values(FmuInstance *inst) {
     }
 }
 
+void fmu_forget_integration(FmuInstance *inst) {
+    const OdeCarry nothing = {0.0, 0.0, 0u, 0u};
+    inst->ode_carry = nothing;
+    inst->stiffness_warned = false;
+    if (inst->explicit_ode) ode_explicit_forget(inst->explicit_ode);
+}
+
 void fmu_instance_reset(FmuInstance *inst) {
     set_start_values(inst);
     memset(inst->workspace, 0, model_workspace_size);
@@ -96,6 +97,7 @@ void fmu_instance_reset(FmuInstance *inst) {
     inst->parameters_dirty = true;
     inst->computed = FMU_COMPUTED_NOTHING;
     inst->last_successful_time = 0.0;
+    fmu_forget_integration(inst);
 }
 
 static void *allocate(FmuInstance *inst, size_t count, size_t size) {
@@ -134,9 +136,13 @@ FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator
     bool ok = inst->name && inst->values.real && inst->values.integer && inst->values.boolean &&
               inst->workspace && inst->ode_x && inst->ode_atol && inst->seed && inst->tangent;
     if (ok && co_simulation && info->n_states > 0) {
-        inst->ode = ode_new(info->n_states, ode_rhs,
-                            info->provides_directional_derivative ? ode_jacobian : NULL, inst);
-        ok = inst->ode != NULL;
+        inst->explicit_ode = ode_explicit_new(info->n_states, ode_rhs, inst);
+        ok = inst->explicit_ode != NULL;
+        if (ok && ode_cvode_available()) {
+            inst->cvode = ode_cvode_new(info->n_states, ode_rhs,
+                                        info->provides_directional_derivative ? ode_jacobian : NULL, inst);
+            ok = inst->cvode != NULL;
+        }
     }
     if (!ok) {
         fmu_instance_free(inst);
@@ -150,7 +156,8 @@ FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator
 void fmu_instance_free(FmuInstance *inst) {
     if (!inst) return;
     void (*release)(void *) = inst->allocator.release;
-    ode_free(inst->ode);
+    ode_explicit_free(inst->explicit_ode);
+    ode_cvode_free(inst->cvode);
     release(inst->tangent);
     release(inst->seed);
     release(inst->ode_atol);
@@ -178,14 +185,41 @@ const FmuVariable *fmu_variable(const FmuInstance *inst, FmuType type, unsigned 
 void fmu_touch(FmuInstance *inst, const FmuVariable *v) {
     if (v->causality == FMU_PARAMETER) inst->parameters_dirty = true;
     inst->computed = FMU_COMPUTED_NOTHING;
+    /* the right-hand side has changed: the last stage of the last step is stale */
+    if (inst->explicit_ode) ode_explicit_forget(inst->explicit_ode);
+}
+
+/* The `integrator` parameter names an integrator this binary has (where it matters: in
+ * Co-Simulation with continuous states). */
+static bool integrator_valid(FmuInstance *inst) {
+    if (inst->info->integrator_vr < 0) return true;
+    const int integrator = inst->values.integer[inst->info->integrator_vr];
+    if (integrator != FMU_INTEGRATOR_EXPLICIT && integrator != FMU_INTEGRATOR_CVODE) {
+        fmu_log(inst, FMU_LOG_ERROR, "parameter integrator = %d is invalid: it must be 1 (explicit, "
+                "Dormand-Prince 5(4)) or 2 (cvode, SUNDIALS CVODE with BDF)", integrator);
+        return false;
+    }
+    if (integrator == FMU_INTEGRATOR_CVODE && inst->co_simulation && inst->info->n_states > 0 && !inst->cvode) {
+        fmu_log(inst, FMU_LOG_ERROR, "parameter integrator = 2 (cvode) is not available: this binary was built "
+                "without SUNDIALS (from the FMU's sources); use integrator = 1 (explicit)");
+        return false;
+    }
+    return true;
+}
+
+/* Validate changed parameters and let the model derive what it needs from them. */
+static bool apply_parameters(FmuInstance *inst) {
+    if (!inst->parameters_dirty) return true;
+    /* both checks run, so that every invalid parameter is reported */
+    const bool integrator_ok = integrator_valid(inst);
+    if (!model_apply_parameters(inst->workspace, &inst->values, inst) || !integrator_ok) return false;
+    inst->parameters_dirty = false;
+    inst->computed = FMU_COMPUTED_NOTHING;
+    return true;
 }
 
 static bool update(FmuInstance *inst, FmuComputed wanted) {
-    if (inst->parameters_dirty) {
-        if (!model_apply_parameters(inst->workspace, &inst->values, inst)) return false;
-        inst->parameters_dirty = false;
-        inst->computed = FMU_COMPUTED_NOTHING;
-    }
+    if (!apply_parameters(inst)) return false;
     if (inst->computed < wanted) {
         if (!model_calculate(inst->workspace, &inst->values, wanted == FMU_COMPUTED_ALL, inst)) return false;
         inst->computed = wanted;
@@ -195,7 +229,6 @@ static bool update(FmuInstance *inst, FmuComputed wanted) {
 
 bool fmu_update(FmuInstance *inst) { return update(inst, FMU_COMPUTED_ALL); }
 
-bool fmu_update_derivatives(FmuInstance *inst) { return update(inst, FMU_COMPUTED_DERIVATIVES); }
 
 double fmu_relative_tolerance(const FmuInstance *inst) {
     if (inst->tolerance_defined) return inst->tolerance;
@@ -203,16 +236,12 @@ double fmu_relative_tolerance(const FmuInstance *inst) {
     return DEFAULT_RELATIVE_TOLERANCE;
 }
 
-/* right-hand side for CVODE: the model's derivatives at state x */
+/* the integrators' right-hand side: the model's derivatives at state x, straight from the
+ * model (the parameters were applied when the step began) */
 static bool ode_rhs(void *user, double t, const double *x, double *dx) {
     FmuInstance *inst = user;
-    const FmuModelInfo *info = inst->info;
     (void)t;
-    for (size_t i = 0; i < info->n_states; i++) inst->values.real[info->state_vr[i]] = x[i];
-    inst->computed = FMU_COMPUTED_NOTHING;
-    if (!fmu_update_derivatives(inst)) return false;
-    for (size_t i = 0; i < info->n_states; i++) dx[i] = inst->values.real[info->derivative_vr[i]];
-    return true;
+    return model_derivatives(inst->workspace, &inst->values, x, dx, inst);
 }
 
 bool fmu_directional_derivative(FmuInstance *inst, const double *seed, double *tangent, bool outputs) {
@@ -230,7 +259,7 @@ bool fmu_directional_derivative(FmuInstance *inst, const double *seed, double *t
     return true;
 }
 
-/* Jacobian for CVODE, column by column from the model's directional derivatives */
+/* the Jacobian for CVODE, column by column from the model's directional derivatives */
 static bool ode_jacobian(void *user, double t, const double *x, double *J) {
     FmuInstance *inst = user;
     const FmuModelInfo *info = inst->info;
@@ -280,32 +309,48 @@ bool fmu_set_time(FmuInstance *inst, double time) {
     return true;
 }
 
-bool fmu_state_array_valid(FmuInstance *inst, const void *array, size_t n, const char *what) {
-    if (n != inst->info->n_states) {
+bool fmu_state_array_refused(FmuInstance *inst, const void *array, size_t n, const char *what) {
+    if (n != inst->info->n_states)
         fmu_log(inst, FMU_LOG_ERROR, "%s has %zu elements, this model has %zu continuous states", what, n,
                 inst->info->n_states);
-        return false;
-    }
-    if (n > 0 && !array) {
+    else if (n > 0 && !array)
         fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", what);
-        return false;
-    }
-    return true;
+    return false;
 }
 
 bool fmu_set_continuous_states(FmuInstance *inst, const double *x, size_t n, const char *what) {
     const FmuModelInfo *info = inst->info;
     if (!fmu_state_array_valid(inst, x, n, what)) return false;
     /* all checked before any is written: a refused call changes nothing */
-    for (size_t i = 0; i < n; i++) {
-        if (!isfinite(x[i])) {
-            fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
-                    info->variables[info->state_vr[i]].name, x[i]);
-            return false;
-        }
+    bool finite = true;
+    for (size_t i = 0; i < n; i++) finite &= isfinite(x[i]) != 0;
+    if (!finite) {
+        size_t i = 0;
+        while (isfinite(x[i])) i++;
+        fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
+                info->variables[info->state_vr[i]].name, x[i]);
+        return false;
     }
     for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
     inst->computed = FMU_COMPUTED_NOTHING;
+    return true;
+}
+
+bool fmu_get_derivatives(FmuInstance *inst, double *dx) {
+    const FmuModelInfo *info = inst->info;
+    const size_t n = info->n_states;
+    double *real = inst->values.real;
+    if (inst->computed >= FMU_COMPUTED_DERIVATIVES) {
+        for (size_t i = 0; i < n; i++) dx[i] = real[info->derivative_vr[i]];
+        return true;
+    }
+    if (!apply_parameters(inst)) return false;
+    /* straight from the model, as the integrators ask, then kept for fmi2GetReal */
+    double *x = inst->ode_x;
+    for (size_t i = 0; i < n; i++) x[i] = real[info->state_vr[i]];
+    if (!model_derivatives(inst->workspace, &inst->values, x, dx, inst)) return false;
+    for (size_t i = 0; i < n; i++) real[info->derivative_vr[i]] = dx[i];
+    inst->computed = FMU_COMPUTED_DERIVATIVES;
     return true;
 }
 
@@ -346,36 +391,58 @@ bool fmu_step_arguments_valid(FmuInstance *inst, double t, double h) {
     return true;
 }
 
-bool fmu_advance(FmuInstance *inst, double h) {
+/* Integrate the continuous states over [time, time + h] with the chosen integrator. */
+static FmuAdvance integrate(FmuInstance *inst, double h) {
     const FmuModelInfo *info = inst->info;
-    if (!fmu_update(inst)) return false;
-    if (info->n_states > 0) {
-        const double rtol = fmu_relative_tolerance(inst);
-        for (size_t i = 0; i < info->n_states; i++) {
-            inst->ode_x[i] = inst->values.real[info->state_vr[i]];
-            inst->ode_atol[i] = rtol * info->state_nominal[i];
-        }
-        char message[768];
-        if (!ode_integrate(inst->ode, inst->time, inst->time + h, inst->ode_x, rtol,
-                           inst->ode_atol, message, sizeof message)) {
-            /* the states stay at the start of the failed step, and so do the values
-             * computed from them (not those of CVODE's last trial) */
-            for (size_t i = 0; i < info->n_states; i++)
-                inst->values.real[info->state_vr[i]] = inst->ode_x[i];
-            inst->computed = FMU_COMPUTED_NOTHING;
-            fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s",
-                    inst->time, h, message);
-            fmu_update(inst);
-            return false;
-        }
-        for (size_t i = 0; i < info->n_states; i++)
-            inst->values.real[info->state_vr[i]] = inst->ode_x[i];
+    const double rtol = fmu_relative_tolerance(inst);
+    for (size_t i = 0; i < info->n_states; i++) {
+        inst->ode_x[i] = inst->values.real[info->state_vr[i]];
+        inst->ode_atol[i] = rtol * info->state_nominal[i];
+    }
+    const bool cvode = info->integrator_vr >= 0 &&
+                       inst->values.integer[info->integrator_vr] == FMU_INTEGRATOR_CVODE;
+    OdeOutcome outcome;
+    const double t0 = inst->time, t1 = inst->time + h;
+    /* the integrators evaluate the model at their stages, which overwrites the model's
+     * workspace: nothing computed before the step stays valid (a failed step leaves the
+     * states at t0, and their values are recomputed when read) */
+    inst->computed = FMU_COMPUTED_NOTHING;
+    const bool ok = cvode ? ode_cvode_integrate(inst->cvode, &inst->ode_carry, t0, t1, inst->ode_x, rtol,
+                                                inst->ode_atol, &outcome)
+                          : ode_explicit_integrate(inst->explicit_ode, &inst->ode_carry, t0, t1, inst->ode_x,
+                                                   rtol, inst->ode_atol, &outcome);
+    if (!ok) {
+        fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s", t0, h, outcome.message);
+        return FMU_ADVANCE_FAILED;
+    }
+    for (size_t i = 0; i < info->n_states; i++) inst->values.real[info->state_vr[i]] = inst->ode_x[i];
+    inst->computed = FMU_COMPUTED_NOTHING;
+    if (outcome.looks_stiff && !inst->stiffness_warned) {
+        inst->stiffness_warned = true;
+        fmu_log(inst, FMU_LOG_WARNING, "the problem is stiff for the explicit integrator (step from t = %.17g "
+                "with h = %.17g took %ld steps, limited by stability, not accuracy): set integrator = 2 (cvode) "
+                "for these parameters", t0, h, outcome.steps);
+        return FMU_ADVANCED_WITH_WARNING;
+    }
+    return FMU_ADVANCED;
+}
+
+FmuAdvance fmu_advance(FmuInstance *inst, double h) {
+    FmuAdvance result = FMU_ADVANCED;
+    /* a model with hidden state decides its discrete behaviour from the values at the
+     * start of the step; a purely continuous one needs no more than its parameters */
+    if (!(model_state_count > 0 ? fmu_update(inst) : apply_parameters(inst))) return FMU_ADVANCE_FAILED;
+    if (inst->info->n_states > 0) {
+        result = integrate(inst, h);
+        if (result == FMU_ADVANCE_FAILED) return result;
+    }
+    if (model_state_count > 0) {
+        if (!model_step(inst->workspace, &inst->values, inst->time, h, inst)) return FMU_ADVANCE_FAILED;
         inst->computed = FMU_COMPUTED_NOTHING;
     }
-    if (!model_step(inst->workspace, &inst->values, inst->time, h, inst)) return false;
-    inst->computed = FMU_COMPUTED_NOTHING;
     inst->time += h;
-    if (!fmu_update(inst)) return false;
     inst->last_successful_time = inst->time;
-    return true;
+    /* outputs are computed when read (fmu_update), not here: a master that reads a few
+     * of them per step pays for those only */
+    return result;
 }

@@ -1,6 +1,6 @@
 /* The FMI-version-independent part of an FMU instance: value storage, the life-cycle
  * state, lazy evaluation of the model, logging and the Co-Simulation step.
- * The FMI 2.0 layer (fmi2/) maps its API onto these functions. */
+ * The FMI 2.0 and FMI 3.0 layers (fmi2/, fmi3/) map their APIs onto these functions. */
 #ifndef FMU_INSTANCE_H
 #define FMU_INSTANCE_H
 
@@ -9,6 +9,7 @@
 
 #include "fmu_model.h"
 #include "ode_cvode.h"
+#include "ode_explicit.h"
 
 /* life-cycle states, as bits so that each API function lists where it may be called */
 typedef enum {
@@ -62,8 +63,13 @@ struct FmuInstance {
     unsigned log_categories; /* bit k: info->log_categories[k] is enabled */
 
     FmuAllocator allocator;
-    OdeSolver *ode;          /* Co-Simulation with continuous states only */
-    double *ode_x, *ode_atol;
+    /* Co-Simulation with continuous states only: the integrators (CVODE where compiled in),
+     * what they carry across steps, and whether the stiffness warning has been given */
+    OdeExplicit *explicit_ode;
+    OdeCvode *cvode;
+    OdeCarry ode_carry;
+    bool stiffness_warned;
+    double *ode_x, *ode_atol;   /* one per continuous state; ode_x also serves fmu_get_derivatives */
     double *seed, *tangent;  /* work arrays of directional derivatives, one entry per Real */
     double last_successful_time;
 };
@@ -72,6 +78,10 @@ struct FmuInstance {
 FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator allocator,
                               FmuLogSink sink, void *env, bool logging_on);
 void fmu_instance_free(FmuInstance *instance);
+
+/* Drop what the integrators carry from step to step (after a reset, or when the FMU state
+ * it belonged to is replaced). */
+void fmu_forget_integration(FmuInstance *instance);
 
 /* Back to the state right after instantiation: start values, no experiment. */
 void fmu_instance_reset(FmuInstance *instance);
@@ -83,10 +93,19 @@ void fmu_log(FmuInstance *instance, FmuLogLevel level, const char *format, ...) 
 /* Which interface type an API function belongs to. */
 typedef enum { FMU_ANY_INTERFACE = 0, FMU_ME_ONLY = 1, FMU_CS_ONLY = 2 } FmuInterfaceOnly;
 
+/* Log why instance->call may not be made now, and return false (fmu_call_allowed). */
+bool fmu_call_refused(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only, const char *state_description);
+
 /* May instance->call be made now: is the instance of the function's interface type and
  * in one of the states of `mask`? If not, log why ("illegal call sequence: not allowed in
- * <state_description>", the layer's name for the current state) and return false. */
-bool fmu_call_allowed(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only, const char *state_description);
+ * <describe(state)>", the layer's name for the current state) and return false. Inline:
+ * every API call passes here, and an allowed call costs two tests. */
+static inline bool fmu_call_allowed(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only,
+                                    const char *(*describe)(FmuState state)) {
+    const bool interface_ok = only == FMU_ANY_INTERFACE || (only == FMU_CS_ONLY) == instance->co_simulation;
+    if (interface_ok && (instance->state & mask)) return true;
+    return fmu_call_refused(instance, mask, only, describe(instance->state));
+}
 
 /* Enable a category by name; false when the model does not declare it. */
 bool fmu_enable_log_category(FmuInstance *instance, const char *category, bool on);
@@ -100,8 +119,6 @@ void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
 /* Bring every calculated variable up to date (applying changed parameters first). */
 bool fmu_update(FmuInstance *instance);
 
-/* Only the state derivatives: what an integrator asks for, without the outputs. */
-bool fmu_update_derivatives(FmuInstance *instance);
 
 /* Record the experiment (fmi2SetupExperiment, fmi3EnterInitializationMode); refuses, and
  * logs, a non-finite start, a stop before the start and a tolerance outside (0, 1). */
@@ -113,12 +130,24 @@ bool fmu_setup_experiment(FmuInstance *instance, bool tolerance_defined, double 
 /* Set the time; refuses (and logs) a non-finite one. */
 bool fmu_set_time(FmuInstance *instance, double time);
 
+/* Log why `array` (named `what` in messages) is not a state-sized argument, and return
+ * false (fmu_state_array_valid). */
+bool fmu_state_array_refused(FmuInstance *instance, const void *array, size_t n, const char *what);
+
 /* Is `array` (named `what` in messages) a state-sized argument: n equal to the number of
- * continuous states and not NULL? */
-bool fmu_state_array_valid(FmuInstance *instance, const void *array, size_t n, const char *what);
+ * continuous states and not NULL? Inline, as it guards the integrators' hot calls. */
+static inline bool fmu_state_array_valid(FmuInstance *instance, const void *array, size_t n, const char *what) {
+    if (n == instance->info->n_states && (array || n == 0)) return true;
+    return fmu_state_array_refused(instance, array, n, what);
+}
 
 /* Set the continuous states; refuses a wrong size, NULL or a non-finite element, naming it. */
 bool fmu_set_continuous_states(FmuInstance *instance, const double *x, size_t n, const char *what);
+
+/* The state derivatives into dx (one per continuous state: check it with
+ * fmu_state_array_valid), computed from the model only when the values have changed since
+ * they last were; false (logged) when they cannot be computed. */
+bool fmu_get_derivatives(FmuInstance *instance, double *dx);
 
 /* Copy the continuous states or their nominal values into x. */
 bool fmu_get_continuous_states(FmuInstance *instance, double *x, size_t n, const char *what);
@@ -129,8 +158,15 @@ bool fmu_get_state_nominals(FmuInstance *instance, double *x, size_t n, const ch
  * t + h a later finite time, within a defined stop time. Changes nothing. */
 bool fmu_step_arguments_valid(FmuInstance *instance, double t, double h);
 
-/* Co-Simulation: advance from instance->time by h, integrating continuous states. */
-bool fmu_advance(FmuInstance *instance, double h);
+/* The values of the `integrator` parameter (FmuModelInfo.integrator_vr). */
+typedef enum { FMU_INTEGRATOR_EXPLICIT = 1, FMU_INTEGRATOR_CVODE = 2 } FmuIntegrator;
+
+typedef enum { FMU_ADVANCE_FAILED, FMU_ADVANCED, FMU_ADVANCED_WITH_WARNING } FmuAdvance;
+
+/* Co-Simulation: advance from instance->time by h, integrating continuous states with the
+ * integrator the `integrator` parameter selects. A step that succeeded but logged a
+ * warning (the explicit integrator found the problem stiff) says so. */
+FmuAdvance fmu_advance(FmuInstance *instance, double h);
 
 /* Directional derivative of the calculated Reals along seed (one entry per Real vr,
  * non-zero only at continuous states and inputs) into tangent (one entry per Real vr;

@@ -5,7 +5,7 @@
  * start values are typed once, in the XML. Second, four hooks with fixed names,
  * written by hand in the model's C file. The FMI layers own the API, the state
  * machine, logging, value storage and (for Co-Simulation with continuous states)
- * the CVODE integration; a model only computes.
+ * the integration; a model only computes.
  *
  * Value references are dense per type: Real vr k is values->real[k], and likewise
  * for Integer and Boolean (codegen refuses anything else).
@@ -30,6 +30,7 @@ typedef struct {
     FmuVariability variability;
     FmuInitial initial;
     double start;                       /* Integer and Boolean starts are stored as double */
+    bool enumeration;                   /* an Integer that FMI declares as an Enumeration */
 } FmuVariable;
 
 typedef struct {
@@ -46,6 +47,7 @@ typedef struct {
     size_t n_log_categories;
     bool model_exchange, co_simulation;
     int tolerance_vr;                   /* Real vr of the parameter `rtol`, or -1 */
+    int integrator_vr;                  /* Integer vr of the Enumeration parameter `integrator`, or -1 */
     bool provides_directional_derivative;
     bool can_get_and_set_state;
 } FmuModelInfo;
@@ -77,9 +79,16 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
  * when a result would not be finite. */
 bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstance *log);
 
-/* Co-Simulation only: advance discrete behaviour over [t, t + h] after the
- * continuous states (if any) have been integrated; the inputs are those of the step.
- * Models without discrete behaviour return true. */
+/* The state derivatives dx at the continuous states x, every other variable as in
+ * `values` (parameters applied): the right-hand side an integrator evaluates many times
+ * per step, so nothing is written into `values`. Return false, after logging, when a
+ * derivative would not be finite. Models without continuous states are never asked. */
+bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log);
+
+/* Co-Simulation only: advance discrete behaviour over [t, t + h], as decided from the
+ * values at the start of the step (model_calculate has run on them, with outputs), after
+ * the continuous states (if any) have been integrated. Called only for models with
+ * hidden state (model_state_count > 0): without it there is nothing to commit. */
 bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log);
 
 /* Directional derivative of the calculated variables along `seed` (indexed like

@@ -98,7 +98,7 @@ size_t fmu_state_size(const FmuInstance *inst) {
     const FmuModelInfo *info = inst->info;
     return sizeof MAGIC + 4 + 4 + 2 + strlen(info->model_identifier) + 2 + strlen(info->guid) + 4 + 4 + 4 +
            5 * 8 + 4 + 8 * info->n_real + 4 + 4 * info->n_integer + 4 + info->n_boolean + 4 +
-           8 * model_state_count + 4;
+           8 * model_state_count + 2 * 8 + 2 * 4 + 4;
 }
 
 void fmu_state_write(const FmuInstance *inst, unsigned char *out) {
@@ -113,7 +113,8 @@ void fmu_state_write(const FmuInstance *inst, unsigned char *out) {
     put_string(&w, info->guid);
     put_u32(&w, inst->co_simulation ? 1u : 0u);
     put_u32(&w, (uint32_t)inst->state);
-    put_u32(&w, (inst->stop_time_defined ? 1u : 0u) | (inst->tolerance_defined ? 2u : 0u));
+    put_u32(&w, (inst->stop_time_defined ? 1u : 0u) | (inst->tolerance_defined ? 2u : 0u) |
+                    (inst->stiffness_warned ? 4u : 0u));
     put_f64(&w, inst->time);
     put_f64(&w, inst->start_time);
     put_f64(&w, inst->stop_time);
@@ -129,6 +130,10 @@ void fmu_state_write(const FmuInstance *inst, unsigned char *out) {
     double model_state[FMU_MAX_MODEL_STATE] = {0};
     model_get_state(inst->workspace, model_state);
     for (size_t k = 0; k < model_state_count; k++) put_f64(&w, model_state[k]);
+    put_f64(&w, inst->ode_carry.step);
+    put_f64(&w, inst->ode_carry.previous_error);
+    put_u32(&w, inst->ode_carry.stiff_hits);
+    put_u32(&w, inst->ode_carry.nonstiff_hits);
     put_u32(&w, crc32(out, size - 4));
 }
 
@@ -156,6 +161,9 @@ bool fmu_state_check(const FmuInstance *inst, const unsigned char *bytes, size_t
         REFUSE("not an FMU state: the magic \"FMUSTATE\" is missing");
     Reader r = {bytes + sizeof MAGIC, bytes + size, false};
     const uint32_t version = get_u32(&r);
+    if (version == 1u)
+        REFUSE("format version 1 was written by an earlier release, without the integrator's memory; this FMU "
+               "reads version %u", FMU_STATE_FORMAT_VERSION);
     if (version != FMU_STATE_FORMAT_VERSION)
         REFUSE("format version %u, this FMU reads version %u", (unsigned)version, FMU_STATE_FORMAT_VERSION);
     const uint32_t length = get_u32(&r);
@@ -192,6 +200,10 @@ bool fmu_state_check(const FmuInstance *inst, const unsigned char *bytes, size_t
     r.p += info->n_boolean;
     if (get_u32(&r) != model_state_count || !take(&r, 8 * model_state_count)) REFUSE("wrong size of the model state");
     r.p += 8 * model_state_count;
+    const double step = get_f64(&r), previous_error = get_f64(&r);
+    if (!(isfinite(step) && step >= 0.0 && isfinite(previous_error) && previous_error >= 0.0))
+        REFUSE("invalid integrator memory (step %g, error %g)", step, previous_error);
+    r.p += 2 * 4;
     if (r.short_read || (size_t)(r.end - r.p) != 4) REFUSE("the byte string has the wrong length");
     return true;
 }
@@ -214,6 +226,11 @@ bool fmu_state_restore(FmuInstance *inst, const unsigned char *bytes, size_t siz
     double model_state[FMU_MAX_MODEL_STATE] = {0};
     for (size_t k = 0; k < model_state_count; k++) model_state[k] = get_f64(&r);
     if (!model_set_state(inst->workspace, model_state, inst)) return false;
+    OdeCarry carry;
+    carry.step = get_f64(&r);
+    carry.previous_error = get_f64(&r);
+    carry.stiff_hits = get_u32(&r);
+    carry.nonstiff_hits = get_u32(&r);
 
     r = values;
     get_u32(&r);
@@ -231,6 +248,9 @@ bool fmu_state_restore(FmuInstance *inst, const unsigned char *bytes, size_t siz
     inst->stop_time = stop;
     inst->tolerance = tolerance;
     inst->last_successful_time = last;
+    fmu_forget_integration(inst);
+    inst->ode_carry = carry;
+    inst->stiffness_warned = (flags & 4u) != 0;
     /* everything derived is recomputed from what was restored */
     inst->parameters_dirty = true;
     inst->computed = FMU_COMPUTED_NOTHING;

@@ -1,3 +1,4 @@
+/* CVODE with BDF for the stiff parameter sets: see ode_cvode.h for the contract. */
 #include "ode_cvode.h"
 
 #include <math.h>
@@ -11,10 +12,7 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
-/* a hard cap so that an absurd step size fails with a message instead of hanging */
-#define ODE_MAX_STEPS_PER_CALL 500000L
-
-struct OdeSolver {
+struct OdeCvode {
     size_t n;
     OdeRhs rhs;
     OdeJacobian jac;
@@ -26,18 +24,18 @@ struct OdeSolver {
     SUNLinearSolver linear_solver;
     bool started;
     OdeStats stats;
-    char last_error[512];
+    char last_error[384];     /* CVODE's last error, kept short enough to quote in a message */
 };
 
 static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user_data) {
-    OdeSolver *s = user_data;
+    OdeCvode *s = user_data;
     /* unrecoverable: the model has already said why */
     return s->rhs(s->user, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot)) ? 0 : -1;
 }
 
 static int cvode_jacobian(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *user_data,
                           N_Vector tmp1, N_Vector tmp2, N_Vector tmp3) {
-    OdeSolver *s = user_data;
+    OdeCvode *s = user_data;
     (void)fy;
     (void)tmp1;
     (void)tmp2;
@@ -48,12 +46,14 @@ static int cvode_jacobian(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, v
 
 /* CVODE reports its errors here instead of printing them to stderr */
 static void cvode_error(int code, const char *module, const char *function, char *msg, void *data) {
-    OdeSolver *s = data;
+    OdeCvode *s = data;
     snprintf(s->last_error, sizeof s->last_error, "%s (%s, %s, flag %d)", msg, module, function, code);
 }
 
-OdeSolver *ode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user) {
-    OdeSolver *s = calloc(1, sizeof *s);
+bool ode_cvode_available(void) { return true; }
+
+OdeCvode *ode_cvode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user) {
+    OdeCvode *s = calloc(1, sizeof *s);
     if (!s) return NULL;
     s->n = n;
     s->rhs = rhs;
@@ -63,14 +63,14 @@ OdeSolver *ode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user) {
     s->y = N_VNew_Serial((sunindextype)n, s->context);
     s->abstol = N_VNew_Serial((sunindextype)n, s->context);
     s->jacobian = SUNDenseMatrix((sunindextype)n, (sunindextype)n, s->context);
-    s->cvode = CVodeCreate(CV_ADAMS, s->context);
-    if (!s->y || !s->abstol || !s->jacobian || !s->cvode) { ode_free(s); return NULL; }
+    s->cvode = CVodeCreate(CV_BDF, s->context);
+    if (!s->y || !s->abstol || !s->jacobian || !s->cvode) { ode_cvode_free(s); return NULL; }
     s->linear_solver = SUNLinSol_Dense(s->y, s->jacobian, s->context);
-    if (!s->linear_solver) { ode_free(s); return NULL; }
+    if (!s->linear_solver) { ode_cvode_free(s); return NULL; }
     return s;
 }
 
-void ode_free(OdeSolver *s) {
+void ode_cvode_free(OdeCvode *s) {
     if (!s) return;
     if (s->cvode) CVodeFree(&s->cvode);
     if (s->linear_solver) SUNLinSolFree(s->linear_solver);
@@ -81,7 +81,7 @@ void ode_free(OdeSolver *s) {
     free(s);
 }
 
-static bool check(OdeSolver *s, int flag, const char *what, char *message, size_t size) {
+static bool check(OdeCvode *s, int flag, const char *what, char *message, size_t size) {
     if (flag >= 0) return true;
     snprintf(message, size, "CVODE %s failed: %s", what,
              s->last_error[0] ? s->last_error : CVodeGetReturnFlagName(flag));
@@ -89,7 +89,7 @@ static bool check(OdeSolver *s, int flag, const char *what, char *message, size_
 }
 
 /* first use: CVodeInit and the solver options; later steps re-initialize */
-static int start(OdeSolver *s, double t0) {
+static int start(OdeCvode *s, double t0) {
     if (s->started) return CVodeReInit(s->cvode, t0, s->y);
     int flag = CVodeInit(s->cvode, cvode_rhs, t0, s->y);
     if (flag >= 0) flag = CVodeSetUserData(s->cvode, s);
@@ -101,35 +101,48 @@ static int start(OdeSolver *s, double t0) {
     return flag;
 }
 
-bool ode_integrate(OdeSolver *s, double t0, double t1, double *x, double rtol,
-                   const double *atol, char *message, size_t size) {
+bool ode_cvode_integrate(OdeCvode *s, OdeCarry *carry, double t0, double t1, double *x, double rtol,
+                         const double *atol, OdeOutcome *outcome) {
+    char *message = outcome->message;
+    const size_t size = sizeof outcome->message;
     double *y = N_VGetArrayPointer(s->y);
     memcpy(y, x, s->n * sizeof *x);
     memcpy(N_VGetArrayPointer(s->abstol), atol, s->n * sizeof *atol);
     s->last_error[0] = '\0';
+    outcome->looks_stiff = false;
+    outcome->steps = 0;
 
     if (!check(s, start(s, t0), "initialization", message, size)) return false;
     if (!check(s, CVodeSVtolerances(s->cvode, rtol, s->abstol), "tolerance setup", message, size))
         return false;
     /* never step past t1: the inputs change there */
     if (!check(s, CVodeSetStopTime(s->cvode, t1), "stop time setup", message, size)) return false;
+    /* start with the step the previous call ended with, not with CVODE's estimate */
+    const double proposal = fmin(carry->step, t1 - t0);
+    if (!check(s, CVodeSetInitStep(s->cvode, proposal > 0.0 ? proposal : 0.0), "initial step setup", message,
+               size))
+        return false;
 
     sunrealtype t = t0;
     int flag = CVode(s->cvode, t1, s->y, &t, CV_NORMAL);
 
-    long steps = 0, rhs = 0, jac = 0, rhs_ls = 0;
+    long steps = 0, rhs = 0, jac = 0, rhs_ls = 0, error_test_failures = 0;
     CVodeGetNumSteps(s->cvode, &steps);
     CVodeGetNumRhsEvals(s->cvode, &rhs);
     CVodeGetNumJacEvals(s->cvode, &jac);
     CVodeGetNumLinRhsEvals(s->cvode, &rhs_ls);
+    CVodeGetNumErrTestFails(s->cvode, &error_test_failures);
     s->stats.steps += steps;
+    s->stats.rejected_steps += error_test_failures;
     s->stats.rhs_evaluations += rhs + rhs_ls;
     s->stats.jacobian_evaluations += jac;
+    outcome->steps = steps;
 
     if (!check(s, flag, "integration", message, size)) return false;
     /* with derivatives near the overflow limit CVODE can "succeed" with steps of size 0 */
-    double last_step = 0.0;
+    double last_step = 0.0, next_step = 0.0;
     CVodeGetLastStep(s->cvode, &last_step);
+    CVodeGetCurrentStep(s->cvode, &next_step);
     if (t != t1 || !(last_step > 0.0)) {
         snprintf(message, size, "CVODE integration failed: it could not advance (last step %g, reached t = %.17g "
                  "of %.17g); the derivatives are too large", last_step, t, t1);
@@ -142,7 +155,8 @@ bool ode_integrate(OdeSolver *s, double t0, double t1, double *x, double rtol,
         }
     }
     memcpy(x, y, s->n * sizeof *x);
+    carry->step = next_step > 0.0 && isfinite(next_step) ? next_step : last_step;
     return true;
 }
 
-OdeStats ode_stats(const OdeSolver *s) { return s->stats; }
+OdeStats ode_cvode_stats(const OdeCvode *s) { return s->stats; }

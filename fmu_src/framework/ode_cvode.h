@@ -1,44 +1,36 @@
-/* Integration of the continuous states over one communication step with CVODE
- * (SUNDIALS: Adams-Moulton, the method for non-stiff problems at tight tolerances,
- * with Newton iteration on a dense linear system).
+/* The stiff Co-Simulation integrator: SUNDIALS CVODE with BDF (variable order 1-5) and
+ * Newton iteration on the dense Jacobian the framework supplies (exact, from the model's
+ * directional derivatives).
  *
- * Each call starts CVODE afresh at t0, so a step's result depends only on
- * (t0, x, t1, tolerances) and on the right-hand side: no hidden history.
+ * A multistep method loses its history at every restart, so each call starts again at
+ * order 1; it does start with the step size the previous call ended with (OdeCarry.step).
+ * The result of a call depends only on (t0, x, t1, tolerances, carry) and on the
+ * right-hand side.
  *
- * Three implementations: ode_cvode.c (the shipped binaries), ode_portable.c
- * (Dormand-Prince 5(4), no dependency: what the model descriptions list, so that
- * source builds need no SUNDIALS; tools/portability.py) and ode_none.c (models
- * without continuous states). */
+ * ode_cvode.c implements it for the shipped binaries (CVODE linked statically);
+ * ode_cvode_unavailable.c stands in for it where SUNDIALS cannot go: in the sources of a
+ * source FMU, which any tool must compile without it, and in models without continuous
+ * states. */
 #ifndef ODE_CVODE_H
 #define ODE_CVODE_H
 
-#include <stdbool.h>
-#include <stddef.h>
+#include "ode.h"
 
-/* dx = f(t, x); return false when f cannot be evaluated (the step then fails). */
-typedef bool (*OdeRhs)(void *user, double t, const double *x, double *dx);
+typedef struct OdeCvode OdeCvode;
 
-/* J = df/dx at (t, x), column-major n x n; return false when it cannot be evaluated. */
-typedef bool (*OdeJacobian)(void *user, double t, const double *x, double *J);
+/* Is CVODE compiled into this binary? */
+bool ode_cvode_available(void);
 
-typedef struct OdeSolver OdeSolver;
+/* NULL when memory cannot be had, or where CVODE is not available. */
+OdeCvode *ode_cvode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user);
+void ode_cvode_free(OdeCvode *solver);
 
-typedef struct {
-    long steps, rhs_evaluations, jacobian_evaluations;
-} OdeStats;
+/* Integrate x from t0 to t1 in place, never stepping past t1, with relative tolerance
+ * rtol and absolute tolerances atol[i]. On failure returns false, leaves x and carry
+ * untouched and writes CVODE's explanation into outcome->message. */
+bool ode_cvode_integrate(OdeCvode *solver, OdeCarry *carry, double t0, double t1, double *x, double rtol,
+                         const double *atol, OdeOutcome *outcome);
 
-/* jacobian may be NULL: CVODE then approximates it by differences.
- * Returns NULL when memory cannot be had. */
-OdeSolver *ode_new(size_t n, OdeRhs rhs, OdeJacobian jacobian, void *user);
-void ode_free(OdeSolver *solver);
-
-/* Integrate x from t0 to t1 in place with relative tolerance rtol and absolute
- * tolerances atol[i]. On failure returns false, leaves x untouched and writes
- * CVODE's explanation into message. */
-bool ode_integrate(OdeSolver *solver, double t0, double t1, double *x, double rtol,
-                   const double *atol, char *message, size_t message_size);
-
-/* Counters accumulated over all ode_integrate calls since ode_new. */
-OdeStats ode_stats(const OdeSolver *solver);
+OdeStats ode_cvode_stats(const OdeCvode *solver);
 
 #endif
