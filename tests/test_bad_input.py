@@ -320,7 +320,8 @@ TYPES = {
     "Boolean": (c_int, 0),
     "String": (c_char_p, None),
 }
-UNKNOWN = [("Real", 9999), ("Real", 20), ("Real", 2**32 - 1), ("Integer", 0), ("Integer", 9999),
+# (Integer 0 is the Enumeration `integrator`, which shares the Integer value references)
+UNKNOWN = [("Real", 9999), ("Real", 20), ("Real", 2**32 - 1), ("Integer", 1), ("Integer", 9999),
            ("Boolean", 0), ("Boolean", 9999), ("String", 0), ("String", 9999)]
 
 
@@ -514,19 +515,25 @@ def test_setup_experiment_stop_equal_to_start(make_instance):
     assert_refused(raw(fmu, "fmi2DoStep", fmu.component, 2.0, 0.01, 1), log, "fmi2DoStep", "past stopTime")
 
 
-# ---- CVODE failures ----
+# ---- integrator failures ----
 
+# the `integrator` parameter, and what its failure messages start with
+INTEGRATORS = {1: "", 2: "CVODE"}
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("how", ["rtol=1e-300", "rtol=1e-17", "tolerance=1e-300", "tolerance=1e-20"])
-def test_cvode_failure_is_an_error_not_a_discard(how, make_instance, vr):
+def test_integrator_failure_is_an_error_not_a_discard(how, integrator, make_instance, vr):
     which, value = how.split("=")
     fmu, log = make_instance("CS")
     fmu.setupExperiment(tolerance=float(value) if which == "tolerance" else None, startTime=0.0, stopTime=1.0)
     if which == "rtol":
         fmu.setReal([vr["rtol"]], [float(value)])
+    fmu.setInteger([vr["integrator"]], [integrator])
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     status = raw(fmu, "fmi2DoStep", fmu.component, 0.0, 0.01, 1)
-    assert_refused(status, log, "fmi2DoStep", r"step from t = 0 with h = 0\.01 failed", r"CVODE",
+    assert_refused(status, log, "fmi2DoStep", rf"step from t = 0 with h = 0\.01 failed: {INTEGRATORS[integrator]}",
                    r"too much accuracy requested")
     # the step failed: states stay at its start, and the instance is in the error state
     assert fmu.getReal([vr[s] for s in STATES]) == [0.0, 0.1, 0.0, 0.0]
@@ -562,17 +569,19 @@ SIMULATE = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("options", ["{'start_values': {'rtol': 1e-300}}", "{'relative_tolerance': 1e-300}"])
+@pytest.mark.parametrize("options", ["{'start_values': {'rtol': 1e-300}}", "{'relative_tolerance': 1e-300}",
+                                     "{'start_values': {'rtol': 1e-300, 'integrator': 2}}"])
 def test_simulate_fmu_raises_instead_of_hanging(options, fmu_path):
     try:
         out = subprocess.run([sys.executable, "-c", SIMULATE, str(fmu_path), options], capture_output=True,
                              text=True, timeout=60)
     except subprocess.TimeoutExpired:
-        pytest.fail("fmpy.simulate_fmu hung on a failing CVODE step")
+        pytest.fail("fmpy.simulate_fmu hung on a failing step")
     assert out.returncode == 0, out.stderr
     first, *messages = out.stdout.splitlines()
     assert first == f"RAISED fmi2DoStep {fmi2Error}", out.stdout
-    assert any("fmi2DoStep" in m and "CVODE" in m and "too much accuracy" in m for m in messages), out.stdout
+    assert any("fmi2DoStep" in m and "too much accuracy" in m for m in messages), out.stdout
+    assert any("CVODE" in m for m in messages) == ("'integrator': 2" in options), out.stdout
 
 
 # ---- overflowing states ----
@@ -634,15 +643,17 @@ STEP_OVERFLOW = [("qd1", 1e150), ("qd1", 1e154), ("tau1", 1e200), ("tau1", 1e290
                  ("fa", 1e300), ("qd2", 1e20)]
 
 
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("name,value", STEP_OVERFLOW, ids=[f"{n}={fmt(v)}" for n, v in STEP_OVERFLOW])
-def test_huge_value_in_co_simulation_step(name, value, make_instance, vr):
+def test_huge_value_in_co_simulation_step(name, value, integrator, make_instance, vr):
     """Finite at the start, so initialization succeeds; along the step the solution
-    overflows or CVODE cannot follow it. The step then fails with fmi2Error and a
-    message, in bounded time (qd2 = 1e20 runs into CVODE's step limit), and the
+    overflows or the integrator cannot follow it. The step then fails with fmi2Error and a
+    message, in bounded time (qd2 = 1e20 runs into the integrators' step limits), and the
     states stay at the start of the step."""
     import time
 
     fmu, log = start(make_instance, "CS")
+    fmu.setInteger([vr["integrator"]], [integrator])
     fmu.setReal([vr[name]], [value])
     fmu.exitInitializationMode()
     assert all_finite(fmu, vr)
@@ -650,13 +661,13 @@ def test_huge_value_in_co_simulation_step(name, value, make_instance, vr):
     began = time.monotonic()
     status = raw(fmu, "fmi2DoStep", fmu.component, 0.0, 0.01, 1)
     assert time.monotonic() - began < 30
-    if status == fmi2OK:  # CVODE coped: then everything is finite and the states moved
+    if status in (fmi2OK, fmi2Warning):  # the integrator coped: everything is finite and the states moved
         assert all_finite(fmu, vr) and fmu.getReal([vr[s] for s in STATES]) != before
         assert errors(log) == []
     else:
         assert status == fmi2Error
-        assert any(m.startswith("fmi2DoStep: step from t = 0 with h = 0.01 failed: CVODE") for m in errors(log)), \
-            log.text()
+        prefix = f"fmi2DoStep: step from t = 0 with h = 0.01 failed: {INTEGRATORS[integrator]}"
+        assert any(m.startswith(prefix) for m in errors(log)), log.text()
         assert fmu.getReal([vr[s] for s in STATES]) == before
         assert fmu.getReal([vr[name]]) == [value]
 

@@ -61,15 +61,21 @@ LIFECYCLE = {"instantiated": 1 << 0, "initializationMode": 1 << 1, "eventMode": 
 
 def test_generated_description_matches_the_fmi2_one(md3, model_description):
     """Names, causality, variability, initial, start, unit, description and structure are those of
-    the FMI 2.0 XML; Float64 value references keep their FMI 2.0 numbers."""
+    the FMI 2.0 XML; Float64 value references keep their FMI 2.0 numbers, the Enumeration
+    `integrator` follows the Reals."""
     v2 = {v.name: v for v in model_description.modelVariables}
     v3 = {v.name: v for v in md3.modelVariables}
     assert set(v3) == set(v2) | {"time"}
     for name, a in v2.items():
         b = v3[name]
+        kind = "Enumeration" if a.type == "Enumeration" else "Float64"
         assert (b.type, b.causality, b.variability, b.initial, b.start, b.unit, b.description) == (
-            "Float64", a.causality, a.variability, a.initial, a.start, a.unit, a.description), name
-        assert b.valueReference == a.valueReference, name
+            kind, a.causality, a.variability, a.initial, a.start, a.unit, a.description), name
+        reals = sum(v.type == "Real" for v in model_description.modelVariables)
+        assert b.valueReference == a.valueReference + (reals if kind == "Enumeration" else 0), name
+        if kind == "Enumeration":
+            assert [(i.name, i.value) for i in b.declaredType.items] == \
+                [(i.name, i.value) for i in a.declaredType.items]
     assert md3.instantiationToken == model_description.guid
     assert [d.variable.name for d in md3.derivatives] == [d.variable.name for d in model_description.derivatives]
     assert [d.variable.derivative.name for d in md3.derivatives] == list(STATE_NAMES)
@@ -320,7 +326,9 @@ def test_value_references_are_checked(make3, vr3, make_controller3, controller_m
     fmu, log = make3("CS")
     to_step_mode(fmu)
     out = f64(0.0, 0.0)
-    for refs, fragment in (((999,), "unknown value reference 999"), ((vr3["q1"], 21), "unknown value reference 21")):
+    beyond = vr3["time"] + 1   # time comes last
+    for refs, fragment in (((999,), "unknown value reference 999"),
+                           ((vr3["q1"], beyond), f"unknown value reference {beyond}")):
         log.clear()
         assert status_of(fmu.fmi3GetFloat64, fmu.component, vrs(*refs), len(refs), out, len(refs)) == FMI3_ERROR
         assert fragment in log.text()
@@ -381,8 +389,33 @@ def test_controller_has_no_model_exchange(controller_md3, controller_unzip3):
 
 
 TYPES_WITHOUT_VARIABLES = [("Float32", fmi3Float32), ("Int8", fmi3Int8), ("UInt8", fmi3UInt8), ("Int16", fmi3Int16),
-                           ("UInt16", fmi3UInt16), ("UInt32", fmi3UInt32), ("Int64", fmi3Int64),
-                           ("UInt64", fmi3UInt64), ("String", fmi3String)]
+                           ("UInt16", fmi3UInt16), ("UInt32", fmi3UInt32), ("UInt64", fmi3UInt64),
+                           ("String", fmi3String)]
+
+
+def test_enumeration_is_read_and_written_as_int64(make3, vr3):
+    """FMI 3.0 reads an Enumeration with fmi3GetInt64: `integrator` is 1 (explicit) until set; it is
+    no Int32, and a Float64 is no Int64; values beyond the C int range are refused, not truncated."""
+    fmu, log = make3("CS")
+    assert status_of(fmu.fmi3EnterInitializationMode, fmu.component, False, 0.0, 0.0, False, 0.0) == FMI3_OK
+    assert fmu.getInt64([vr3["integrator"]]) == [1]
+    fmu.setInt64([vr3["integrator"]], [2])
+    assert fmu.getInt64([vr3["integrator"]]) == [2]
+    for call, ctype, ref, fragment in (
+            (fmu.fmi3GetInt32, fmi3Int32, vr3["integrator"], "integrator, a Int64 variable, not Int32"),
+            (fmu.fmi3GetInt64, fmi3Int64, vr3["q1"], "q1, a Float64 variable, not Int64")):
+        log.clear()
+        assert status_of(call, fmu.component, vrs(ref), 1, (ctype * 1)(), 1) == FMI3_ERROR
+        assert fragment in log.text()
+    log.clear()
+    assert status_of(fmu.fmi3SetInt64, fmu.component, vrs(vr3["integrator"]), 1, (fmi3Int64 * 1)(2**40), 1) \
+        == FMI3_ERROR
+    assert "integrator = 1099511627776 refused: out of range" in log.text()
+    assert fmu.getInt64([vr3["integrator"]]) == [2]
+    fmu.setInt64([vr3["integrator"]], [3])  # out of the Enumeration: judged with the other parameters
+    log.clear()
+    assert status_of(fmu.fmi3ExitInitializationMode, fmu.component) == FMI3_ERROR
+    assert "parameter integrator = 3 is invalid" in log.text()
 
 
 @pytest.mark.parametrize("type_name, ctype", TYPES_WITHOUT_VARIABLES)

@@ -63,7 +63,7 @@ H = 0.01
 def expected_size(identifier: str, guid: str, n_real: int, n_integer: int, n_boolean: int, m: int) -> int:
     """The size formula read off the header comment, field by field."""
     return (8 + 4 + 4 + (2 + len(identifier)) + (2 + len(guid)) + 4 + 4 + 4 + 5 * 8
-            + (4 + 8 * n_real) + (4 + 4 * n_integer) + (4 + n_boolean) + (4 + 8 * m) + 4)
+            + (4 + 8 * n_real) + (4 + 4 * n_integer) + (4 + n_boolean) + (4 + 8 * m) + 2 * 8 + 2 * 4 + 4)
 
 
 @dataclass
@@ -85,6 +85,10 @@ class State:
     integers: list
     booleans: bytes
     model_state: list
+    integrator_step: float
+    integrator_error: float
+    stiff_hits: int
+    nonstiff_hits: int
     crc: int
     # for crafting: the counts as encoded (default: the lengths of the lists)
     n_real: int | None = None
@@ -131,10 +135,12 @@ def parse_state(b: bytes) -> State:
     pos += n
     (m,) = take("I")
     model_state = list(take(f"{m}d"))
+    step, error = take("2d")
+    stiff, nonstiff = take("2I")
     (crc,) = take("I")
     assert pos == len(b), f"{len(b) - pos} bytes left after the CRC"
     return State(magic, version, length, identifier, guid, interface, lifecycle, flags, time, start, stop, tol,
-                 last, reals, integers, booleans, model_state, crc)
+                 last, reals, integers, booleans, model_state, step, error, stiff, nonstiff, crc)
 
 
 def encode_state(s: State, fix_length: bool = True, fix_crc: bool = True) -> bytes:
@@ -153,6 +159,7 @@ def encode_state(s: State, fix_length: bool = True, fix_crc: bool = True) -> byt
     body += struct.pack("<I", len(s.booleans) if s.n_boolean is None else s.n_boolean) + bytes(s.booleans)
     body += struct.pack("<I", len(s.model_state) if s.n_model_state is None else s.n_model_state)
     body += struct.pack(f"<{len(s.model_state)}d", *s.model_state)
+    body += struct.pack("<2d2I", s.integrator_step, s.integrator_error, s.stiff_hits, s.nonstiff_hits)
     if fix_length:
         struct.pack_into("<I", body, 12, len(body) + 4)
     crc = zlib.crc32(bytes(body)) if fix_crc else s.crc
@@ -229,7 +236,8 @@ def real_vrs(md) -> list[int]:
 
 
 def int_vrs(md) -> list[int]:
-    return sorted(v.valueReference for v in md.modelVariables if v.type == "Integer")
+    """FMI 2.0 Integers and Enumerations share one set of value references and the Integer API."""
+    return sorted(v.valueReference for v in md.modelVariables if v.type in ("Integer", "Enumeration"))
 
 
 def bool_vrs(md) -> list[int]:
@@ -703,7 +711,7 @@ def test_serialized_fields_follow_the_documented_format(target):
     data = snapshot(fmu)
     s = parse_state(data)
     assert s.magic == MAGIC
-    assert s.version == 1
+    assert s.version == 2
     assert s.length == len(data)
     assert s.identifier == md.coSimulation.modelIdentifier
     assert s.guid == md.guid
@@ -788,7 +796,7 @@ def refusal_cases(valid: bytes, seed: int) -> list[tuple[str, bytes, str]]:
     for length in (20, n - 1, n, n + 1, 4096):
         cases.append((f"magic + random {length}", MAGIC + rng.bytes(length - 8), "FMU state refused"))
     for length in (20, 24, n, 1 << 22):
-        head = MAGIC + struct.pack("<II", 1, length)
+        head = MAGIC + struct.pack("<II", 2, length)
         body = head + rng.bytes(length - 16)
         cases.append((f"header + random {length}", body, "checksum"))
         cases.append((f"header + random {length}, fresh CRC", with_fresh_crc(body), "FMU state refused"))
@@ -801,7 +809,8 @@ def refusal_cases(valid: bytes, seed: int) -> list[tuple[str, bytes, str]]:
     # crafted with length and CRC recomputed, so that the named check is the one that refuses
     cases += [
         ("version 0", crafted(valid, version=0), "version"),
-        ("version 2", crafted(valid, version=2), "version"),
+        ("version 1, an earlier release's", crafted(valid, version=1), "format version 1 was written by an earlier"),
+        ("version 3", crafted(valid, version=3), "version"),
         ("version 0xffffffff", crafted(valid, version=0xFFFFFFFF), "version"),
         ("length field + 1", with_fresh_crc(valid[:12] + struct.pack("<I", n + 1) + valid[16:]), "bytes"),
         ("length field - 1", with_fresh_crc(valid[:12] + struct.pack("<I", n - 1) + valid[16:]), "bytes"),
@@ -829,8 +838,12 @@ def refusal_cases(valid: bytes, seed: int) -> list[tuple[str, bytes, str]]:
         ("one Boolean too many", crafted(valid, booleans=bytes(s.booleans) + b"\x01"), "Boolean"),
         ("model-state count 0xffffffff", crafted(valid, n_model_state=0xFFFFFFFF), "model state"),
         ("one model-state double too many", crafted(valid, model_state=s.model_state + [0.0]), "model state"),
+        ("negative step proposal", crafted(valid, integrator_step=-1e-3), "integrator memory"),
+        ("NaN step proposal", crafted(valid, integrator_step=float("nan")), "integrator memory"),
+        ("infinite step proposal", crafted(valid, integrator_step=float("inf")), "integrator memory"),
+        ("NaN controller error", crafted(valid, integrator_error=float("nan")), "integrator memory"),
     ]
-    # 8 bytes appended after the model state, the length field telling the truth: with the old
+    # 8 bytes appended after the integrator's memory, the length field telling the truth: with the old
     # CRC the checksum refuses it; with a fresh one the structure check (4 bytes must remain)
     padded = valid[:12] + struct.pack("<I", n + 8) + valid[16:-4] + b"\0" * 8 + valid[-4:]
     cases.append(("8 bytes after the model state", padded, "checksum"))

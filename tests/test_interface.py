@@ -40,8 +40,9 @@ STATES = ["q1", "q2", "qd1", "qd2"]
 DERIVATIVES = [f"der({s})" for s in STATES]
 # "Further outputs (energy E, tip position, accelerations) are welcome under clear names."
 EXTRA_OUTPUTS = {"E": "J", "tip_x": "m", "tip_y": "m"}
-# Not in SPEC.md: CVODE's relative tolerance in Co-Simulation, declared as a parameter.
-EXTRA_PARAMETERS = {"rtol": 1e-12}
+# The Co-Simulation integrator's relative tolerance, and its choice (SPEC.md: an Enumeration
+# `integrator`, 1 = explicit, the default, 2 = cvode).
+EXTRA_PARAMETERS = {"rtol": 1e-12, "integrator": 1}
 
 # The 44 functions of FMI 2.0 (ME and CS): all of them, and nothing else, are exported.
 FMI2_FUNCTIONS = {
@@ -190,6 +191,18 @@ def test_rtol_parameter(variables):
     assert float(v.start) == EXTRA_PARAMETERS["rtol"]
 
 
+def test_integrator_parameter(variables, xml_root):
+    """An Enumeration over a TypeDefinition with exactly SPEC.md's items, explicit by default."""
+    v = variables["integrator"]
+    assert (v.type, v.causality, v.variability) == ("Enumeration", "parameter", "fixed")
+    assert int(v.start) == EXTRA_PARAMETERS["integrator"]
+    assert v.declaredType.name == "Integrator"
+    items = {item.name: int(item.value) for item in v.declaredType.items}
+    assert items == {"explicit": 1, "cvode": 2}
+    simple = xml_root.find("TypeDefinitions/SimpleType[@name='Integrator']/Enumeration")
+    assert simple is not None and len(simple.findall("Item")) == 2
+
+
 def test_derivatives_are_linked_to_the_states(model_description, variables):
     md = model_description
     assert [u.variable.name for u in md.derivatives] == DERIVATIVES
@@ -302,11 +315,13 @@ def test_generated_table_agrees_with_the_xml(fmu_path, model_description):
     with zipfile.ZipFile(fmu_path) as z:
         text = z.read("sources/model_variables.c").decode()
     assert f'"{model_description.guid}"' in text
-    rows = re.findall(r'\{"([^"]+)", FMU_REAL, (\d+)u, FMU_(\w+), FMU_(\w+), FMU_(\w+), ([^}]+)\}', text)
+    rows = re.findall(r'\{"([^"]+)", FMU_(REAL|INTEGER), (\d+)u, FMU_(\w+), FMU_(\w+), FMU_(\w+), ([^,]+), '
+                      r'(true|false)\}', text)
     assert len(rows) == len(model_description.modelVariables)
     by_name = {v.name: v for v in model_description.modelVariables}
-    for name, vr_, causality, variability, initial, start in rows:
+    for name, type_, vr_, causality, variability, initial, start, enumeration in rows:
         v = by_name[name]
+        assert (type_, enumeration) == (("INTEGER", "true") if v.type == "Enumeration" else ("REAL", "false"))
         assert int(vr_) == v.valueReference
         assert causality.lower().replace("_", "") == v.causality.lower()
         assert variability.lower() == v.variability

@@ -16,17 +16,21 @@ import fmi3_description  # noqa: E402
 import portability  # noqa: E402
 
 
-def test_binaries_link_cvode_where_sources_list_the_portable_integrator(tmp_path):
-    listed = [tmp_path / "fmi2_api.c", tmp_path / "ode_portable.c", tmp_path / "model_variables.c"]
-    assert portability.binary_sources(listed, needs_cvode=True) == [listed[0], tmp_path / "ode_cvode.c", listed[2]]
+def test_binaries_link_cvode_where_sources_list_its_stand_in(tmp_path):
+    listed = [tmp_path / "fmi2_api.c", tmp_path / "ode_explicit.c", tmp_path / "ode_cvode_unavailable.c",
+              tmp_path / "model_variables.c"]
+    assert portability.binary_sources(listed, needs_cvode=True) == [*listed[:2], tmp_path / "ode_cvode.c", listed[3]]
     assert portability.binary_sources(listed, needs_cvode=False) == listed
-    assert (ROOT / "fmu_src" / "framework" / "ode_cvode.c").exists()
-    assert (ROOT / "fmu_src" / "framework" / "ode_portable.c").exists()
+    for name in ("ode_cvode.c", "ode_cvode_unavailable.c", "ode_explicit.c"):
+        assert (ROOT / "fmu_src" / "framework" / name).exists()
 
 
-def test_xml_lists_the_portable_integrator():
-    text = (ROOT / "modelDescription.xml").read_text()
-    assert text.count('<File name="ode_portable.c"/>') == 2 and "ode_cvode.c" not in text
+def test_xml_lists_the_explicit_integrator_and_the_cvode_stand_in():
+    """Both interfaces of both models: the default integrator travels as source, CVODE does not."""
+    for xml in (ROOT / "modelDescription.xml", ROOT / "fmu_src" / "controller" / "modelDescription.xml"):
+        text = xml.read_text()
+        assert text.count('<File name="ode_explicit.c"/>') == text.count('<File name="ode_cvode_unavailable.c"/>')
+        assert text.count('<File name="ode_explicit.c"/>') >= 1 and "ode_cvode.c" not in text
 
 
 @pytest.mark.parametrize("choice, have_cross, expected", [
@@ -46,8 +50,8 @@ def test_win64_without_the_cross_compiler_is_an_error(monkeypatch):
 
 
 def test_fmi3_sources_exchange_only_the_api():
-    fmi2 = ["fmi2_api.c", "fmu_instance.c", "ode_portable.c", "model_variables.c"]
-    assert fmi3_description.api_sources(fmi2) == ["fmi3_api.c", "fmu_instance.c", "ode_portable.c", "model_variables.c"]
+    fmi2 = ["fmi2_api.c", "fmu_instance.c", "ode_explicit.c", "model_variables.c"]
+    assert fmi3_description.api_sources(fmi2) == ["fmi3_api.c", "fmu_instance.c", "ode_explicit.c", "model_variables.c"]
     with pytest.raises(fmi3_description.ModelDescriptionError):
         fmi3_description.api_sources(["fmu_instance.c"])
 

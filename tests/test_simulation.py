@@ -277,20 +277,20 @@ def test_cs_inputs_change_between_steps(make_instance, vr):
 
 
 def test_cs_tolerance_is_honoured(unzipdir):
-    """The rtol parameter sets CVODE's tolerance in Co-Simulation, and a tolerance passed to
-    fmi2SetupExperiment (simulate_fmu's relative_tolerance) takes precedence over it.
-    Measured max |x - x_ref| over 10 s: 2.7e-8 at the default 1e-12, 2.7e-5 at 1e-9,
-    2.6e-2 at 1e-6: a loose tolerance must show (> 1e-4) and the default must not (< 1e-6)."""
+    """The rtol parameter sets the integrator's tolerance in Co-Simulation, and a tolerance passed
+    to fmi2SetupExperiment (simulate_fmu's relative_tolerance) takes precedence over it, exactly.
+    Measured max |x - x_ref| over 10 s with 10 ms steps: 3e-11 at the default 1e-12, 6e-7 at 1e-6."""
     p = cf.Params()
 
-    def error(sv, **kw):
+    def run(sv, **kw):
         t, x, _ = simulate(unzipdir, "CoSimulation", sv, **kw)
-        return np.max(np.abs(x - reference(p, X0, t)))
+        return x, np.max(np.abs(x - reference(p, X0, t)))
 
-    assert error({}) < 1e-6
-    assert error(dict(rtol=1e-6)) > 1e-4
-    assert error({}, relative_tolerance=1e-6) > 1e-4
-    assert error(dict(rtol=1e-6), relative_tolerance=1e-12) < 1e-6
+    tight, tight_error = run({})
+    loose, loose_error = run(dict(rtol=1e-6))
+    assert tight_error < 1e-9 < loose_error and loose_error > 1000 * tight_error
+    assert np.array_equal(run({}, relative_tolerance=1e-6)[0], loose)
+    assert np.array_equal(run(dict(rtol=1e-6), relative_tolerance=1e-12)[0], tight)
 
 
 # ---------------------------------------------------------------------------

@@ -4,10 +4,9 @@ files the FMI 2.0 <SourceFiles> or the FMI 3.0 sources/buildDescription.xml list
 third-party tool would. Then:
 
 - Model Exchange of a rebuilt FMU is bit-identical to the shipped binary (same C code, no integrator);
-- the controller (no continuous states) is bit-identical in Co-Simulation too;
-- CartPole's Co-Simulation in a source build integrates with ode_portable.c (Dormand-Prince 5(4)) where
-  the shipped binary uses CVODE: the two agree to the tolerance, checked at 1e-6 over a 10 s swing,
-  not bit for bit.
+- Co-Simulation too, with the default integrator (ode_explicit.c, the same source in both), and the
+  controller (no continuous states);
+- a source build has no CVODE: it refuses `integrator = 2` with a message.
 """
 
 from __future__ import annotations
@@ -71,8 +70,8 @@ def rebuilt(tmp_path_factory) -> dict[str, Path]:
 
 @pytest.mark.parametrize("name", FMUS)
 def test_sources_are_what_the_descriptions_list(name):
-    """sources/ holds the listed C files and the headers they include, nothing else; CartPole's list
-    has the portable integrator (CVODE cannot travel as source)."""
+    """sources/ holds the listed C files and the headers they include, nothing else; the lists have the
+    explicit integrator and CVODE's stand-in (SUNDIALS cannot travel as source)."""
     with zipfile.ZipFile(DIST / name) as z:
         files = {n[len("sources/"):] for n in z.namelist() if n.startswith("sources/")}
         xml = z.read("modelDescription.xml")
@@ -85,7 +84,7 @@ def test_sources_are_what_the_descriptions_list(name):
         files.discard("buildDescription.xml")
     assert {f for f in files if f.endswith(".c")} == listed
     assert "ode_cvode.c" not in files
-    assert ("ode_portable.c" in listed) == name.endswith("CartPole.fmu")
+    assert {"ode_explicit.c", "ode_cvode_unavailable.c"} <= listed
     assert ("fmi3_api.c" in listed) == name.startswith("fmi3/")
 
 
@@ -103,7 +102,9 @@ def test_rebuilt_fmu_validates_and_exports_the_api(name, rebuilt):
                                  check=True).stdout.split()[2::3])
     assert len({s for s in symbols if s.startswith(api)}) == (44 if api == "fmi2" else 75)
     needed = subprocess.run(["readelf", "-d", str(so)], capture_output=True, text=True, check=True).stdout
-    assert "libsundials" not in needed and "cvode" not in " ".join(symbols).lower()
+    # no SUNDIALS: neither linked nor compiled in (its API is CVode*, N_V*, SUN*)
+    assert "libsundials" not in needed
+    assert not [s for s in symbols if s.startswith(("CVode", "N_V", "SUN"))]
 
 
 @pytest.mark.parametrize("name", ["CartPole.fmu", "fmi3/CartPole.fmu"])
@@ -121,33 +122,61 @@ def _cs(fmu: Path, output_interval=0.01, **kwargs):
 
 
 @pytest.mark.parametrize("name", ["CartPole.fmu", "fmi3/CartPole.fmu"])
-def test_co_simulation_of_a_source_build_agrees_with_cvode(name, rebuilt):
-    """Dormand-Prince 5(4) in the source build, CVODE in the shipped binary, both at the FMU's default
-    rtol = 1e-12, 10 s of the swing from q2 = 0.1 (which amplifies errors about 1e4-fold): the states
-    agree to 1e-6; a tight Model Exchange run is the referee."""
-    shipped, source = _cs(DIST / name), _cs(rebuilt[name])
-    reference = simulate_fmu(str(DIST / name), fmi_type="ModelExchange", stop_time=10.0, output_interval=0.01,
-                             relative_tolerance=1e-13)
-    assert np.array_equal(shipped["time"], source["time"])
-    worst = max(np.max(np.abs(shipped[s] - source[s])) for s in STATES)
-    assert 0 < worst <= 1e-6, worst  # not the same integrator, so not the same bits
-    assert max(np.max(np.abs(source[s] - reference[s])) for s in STATES) <= 1e-6
+@pytest.mark.parametrize("output_interval", [1e-3, 1e-2])
+def test_co_simulation_of_a_source_build_is_bit_identical(name, output_interval, rebuilt):
+    """The default integrator (ode_explicit.c) is the same source in the binaries and in sources/: a
+    source build's Co-Simulation is the shipped one, bit for bit, over the 10 s swing from q2 = 0.1."""
+    kwargs = dict(output_interval=output_interval, start_values={"q2": 0.3, "m2": 0.4, "tau1": 0.1})
+    shipped, source = _cs(DIST / name, **kwargs), _cs(rebuilt[name], **kwargs)
+    for column in ["time", *STATES, "E", "tip_x", "tip_y"]:
+        assert np.array_equal(shipped[column], source[column]), column
     assert source["q2"].max() > np.pi / 2  # it really swung through hanging down
 
 
-def test_portable_integrator_follows_its_tolerance(rebuilt):
+def test_source_build_refuses_cvode_with_a_message(rebuilt, tmp_path):
+    """CVODE is not in a source build: integrator = 2 is refused when the parameters are applied,
+    naming the parameter and what to use instead; the binaries accept it."""
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(rebuilt["CartPole.fmu"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    for fmu_file, accepted in ((rebuilt["CartPole.fmu"], False), (DIST / "CartPole.fmu", True)):
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_file), str(tmp_path / fmu_file.parent.name)),
+                        modelIdentifier="CartPole", instanceName="cvode")
+        log = LogCapture()
+        callbacks = capturing_callbacks(log)
+        fmu.instantiate(callbacks=callbacks)
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setInteger([vr["integrator"]], [2])
+        try:
+            fmu.exitInitializationMode()
+            status = 0
+        except FMICallException as failure:
+            status = failure.status
+        assert (status == 0) == accepted, log.text()
+        if not accepted:
+            assert "integrator = 2 (cvode) is not available" in log.text() and "integrator = 1" in log.text()
+        fmu.freeInstance()
+        assert callbacks
+
+
+def test_explicit_integrator_follows_its_tolerance(rebuilt):
     """Error control: with communication steps of 0.5 s the integrator chooses its own steps, and the
-    error against CVODE at 1e-12 falls with rtol."""
-    reference = _cs(DIST / "CartPole.fmu", output_interval=0.5)
+    error against FMPy's CVode at rtol 1e-13 (Model Exchange, another integrator) falls with rtol."""
+    # (output every 10 ms: FMPy's CVode has a budget of internal steps per output interval)
+    reference = simulate_fmu(str(DIST / "CartPole.fmu"), fmi_type="ModelExchange", stop_time=10.0,
+                             output_interval=0.01, relative_tolerance=1e-13)[::50]
     errors = {}
     for rtol in (1e-4, 1e-6, 1e-8):
         run = _cs(rebuilt["CartPole.fmu"], output_interval=0.5, start_values={"rtol": rtol})
+        assert np.allclose(run["time"], reference["time"], rtol=0, atol=1e-9)
         errors[rtol] = max(np.max(np.abs(run[s] - reference[s])) for s in STATES)
     assert errors[1e-4] > 10 * errors[1e-6] > 100 * errors[1e-8], errors
     assert errors[1e-8] < 1e-4 and errors[1e-4] < 1.0, errors
 
 
-def test_portable_integrator_reports_a_failed_step(rebuilt, tmp_path):
+def test_explicit_integrator_reports_a_failed_step(rebuilt, tmp_path):
     """Derivatives that overflow: the step fails with a message, as with CVODE (no hang, no NaN)."""
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import FMU2Slave
@@ -186,7 +215,7 @@ def test_controller_source_build_is_bit_identical(name, rebuilt):
 
 
 def test_fmi2_and_fmi3_source_builds_agree_bit_for_bit(rebuilt):
-    """Both source builds run the same core with the same portable integrator."""
+    """Both source builds run the same core with the same integrator."""
     a, b = _cs(rebuilt["CartPole.fmu"]), _cs(rebuilt["fmi3/CartPole.fmu"])
     for s in ["time", *STATES]:
         assert np.array_equal(a[s], b[s]), s

@@ -9,7 +9,7 @@
                                         its libFuzzer-free replay build (cc), replay tests/fuzz/regressions,
                                         then fuzz for N seconds from tests/fuzz/corpus; fails on any
                                         crash, sanitizer report, leak or timeout
-    ... fuzz --integrator portable      the same with the portable integrator of source builds
+    ... fuzz --integrator portable      the same with the sources of source builds (no CVODE)
 
 The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
 binary check allows for those variants only. A process that loads them without
@@ -45,7 +45,7 @@ VARIANTS = {
 }
 FUZZ_FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-g", "-O1", "-fno-omit-frame-pointer",
               "-fsanitize=address,undefined", "-fno-sanitize-recover=all"]
-FUZZ_TIMEOUT_SECONDS = 20      # one input; the FMU bounds each doStep by CVODE's maximum step count
+FUZZ_TIMEOUT_SECONDS = 20      # one input; the FMU bounds each doStep by its integrators' maximum step count
 FUZZ_MAX_LEN = 1024
 
 
@@ -57,7 +57,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "or dist/tsan/ (thread)")
     parser.add_argument("--seconds", type=int, default=60, help="fuzz: how long to fuzz (0: build and replay only)")
     parser.add_argument("--integrator", choices=INTEGRATORS, default="cvode",
-                        help="fuzz: the integrator linked in (cvode: as the binaries; portable: as source builds)")
+                        help="fuzz: the sources (cvode: as the binaries, CVODE for integrator = 2; portable: as "
+                             "source builds, without CVODE)")
 
 
 def requested(args: argparse.Namespace) -> bool:
@@ -158,10 +159,13 @@ def build_driver(build: ModuleType, cc: str, fmi_include: Path, out: Path | None
 
 # ---- fuzzing ----
 
-# the integrator the fuzzed sources use: CVODE, as in the shipped binaries, or the portable
-# one of source builds (ode_portable.c, no SUNDIALS; the harness then skips steps beyond its
-# budget, as ode_portable's own limit of internal steps cannot be lowered from outside)
+# the sources fuzzed: those of the shipped binaries ("cvode": CVODE linked in, for
+# integrator = 2) or those a source build compiles ("portable": CVODE's stand-in). Both lower
+# the integrators' limit of internal steps per doStep from the FMU's 500 000 to FUZZ_MAX_STEPS:
+# the same failure path, reached in milliseconds instead of seconds (tests/c/fmu_driver.c checks
+# the real limit once)
 INTEGRATORS = ("cvode", "portable")
+FUZZ_MAX_STEPS = 10000
 
 
 def fuzz_dir(integrator: str = "cvode") -> Path:
@@ -174,17 +178,16 @@ def _cartpole_sources(build: ModuleType, integrator: str) -> tuple[list[Path], l
     gen_dir = fuzz_dir(integrator) / "gen"
     parsed = build.codegen.generate(model.xml, gen_dir)
     sources = build.model_sources(model, parsed, gen_dir)
-    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers()]]
+    includes = [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers()]),
+                f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
     if integrator == "portable":
-        return sources, [*includes, "-DFUZZ_PORTABLE_INTEGRATOR"], ["-lm"]
-    # what the shipped binary compiles: CVODE in place of the portable integrator the XML lists
-    if hasattr(build, "portability"):
-        sources = build.portability.binary_sources(sources, model.needs_cvode)
+        return sources, includes, ["-lm"]
+    # what the shipped binary compiles: CVODE in place of the stand-in the XML lists
+    sources = build.portability.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = build.sundials()
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
-    # the harness lowers CVODE's limit of internal steps (fuzz_fmi2.c)
-    return sources, includes, ["-Wl,--wrap=CVodeSetMaxNumSteps", *map(str, archives), "-lm"]
+    return sources, includes, [*map(str, archives), "-lm"]
 
 
 def clang() -> str | None:

@@ -60,19 +60,22 @@ bool model_derivatives(void *workspace, const FmuValues *values, const double *x
     CartPoleWorkspace *w = workspace;
     const double *r = values->real;
     const double tau[2] = {r[VR_tau1], r[VR_tau2]};
+    double qdd[2];
     /* x = (q1, q2, qd1, qd2), the order of the states in the model description */
-    if (!w->algorithms->forward_dynamics(&w->chain, &w->data, x, x + 2, tau, dx + 2)) {
+    if (!w->algorithms->forward_dynamics(&w->chain, &w->data, x, x + 2, tau, qdd)) {
         fmu_log_error(log, "the mass matrix is not positive definite at q2 = %g", x[1]);
         return false;
     }
-    /* huge but finite states can still overflow: say so */
-    if (!isfinite(dx[2]) || !isfinite(dx[3])) {
+    /* huge but finite states can still overflow: say so, and hand out nothing */
+    if (!isfinite(qdd[0]) || !isfinite(qdd[1])) {
         fmu_log_error(log, "the result is not finite (q1 = %g, q2 = %g, qd1 = %g, qd2 = %g, tau1 = %g, tau2 = %g)",
                       x[0], x[1], x[2], x[3], tau[0], tau[1]);
         return false;
     }
     dx[0] = x[2];
     dx[1] = x[3];
+    dx[2] = qdd[0];
+    dx[3] = qdd[1];
     return true;
 }
 

@@ -149,6 +149,9 @@ FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator
         return NULL;
     }
     memcpy(inst->name, name, name_length + 1);
+    bool consecutive = info->n_states > 0;
+    for (size_t i = 1; i < info->n_states; i++) consecutive &= info->state_vr[i] == info->state_vr[0] + i;
+    inst->state_block = consecutive ? inst->values.real + info->state_vr[0] : NULL;
     fmu_instance_reset(inst);
     return inst;
 }
@@ -331,7 +334,10 @@ bool fmu_set_continuous_states(FmuInstance *inst, const double *x, size_t n, con
                 info->variables[info->state_vr[i]].name, x[i]);
         return false;
     }
-    for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
+    if (inst->state_block)
+        for (size_t i = 0; i < n; i++) inst->state_block[i] = x[i];
+    else
+        for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
     inst->computed = FMU_COMPUTED_NOTHING;
     return true;
 }
@@ -344,10 +350,13 @@ bool fmu_get_derivatives(FmuInstance *inst, double *dx) {
         for (size_t i = 0; i < n; i++) dx[i] = real[info->derivative_vr[i]];
         return true;
     }
-    if (!apply_parameters(inst)) return false;
+    if (inst->parameters_dirty && !apply_parameters(inst)) return false;
     /* straight from the model, as the integrators ask, then kept for fmi2GetReal */
-    double *x = inst->ode_x;
-    for (size_t i = 0; i < n; i++) x[i] = real[info->state_vr[i]];
+    const double *x = inst->state_block;
+    if (!x) {
+        for (size_t i = 0; i < n; i++) inst->ode_x[i] = real[info->state_vr[i]];
+        x = inst->ode_x;
+    }
     if (!model_derivatives(inst->workspace, &inst->values, x, dx, inst)) return false;
     for (size_t i = 0; i < n; i++) real[info->derivative_vr[i]] = dx[i];
     inst->computed = FMU_COMPUTED_DERIVATIVES;
@@ -411,12 +420,14 @@ static FmuAdvance integrate(FmuInstance *inst, double h) {
                                                 inst->ode_atol, &outcome)
                           : ode_explicit_integrate(inst->explicit_ode, &inst->ode_carry, t0, t1, inst->ode_x,
                                                    rtol, inst->ode_atol, &outcome);
+    /* the states of the value table: the end of the step, or its start when it failed (x is
+     * then untouched; CVODE's Jacobian has evaluated the model through the table meanwhile) */
+    for (size_t i = 0; i < info->n_states; i++) inst->values.real[info->state_vr[i]] = inst->ode_x[i];
+    inst->computed = FMU_COMPUTED_NOTHING;
     if (!ok) {
         fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s", t0, h, outcome.message);
         return FMU_ADVANCE_FAILED;
     }
-    for (size_t i = 0; i < info->n_states; i++) inst->values.real[info->state_vr[i]] = inst->ode_x[i];
-    inst->computed = FMU_COMPUTED_NOTHING;
     if (outcome.looks_stiff && !inst->stiffness_warned) {
         inst->stiffness_warned = true;
         fmu_log(inst, FMU_LOG_WARNING, "the problem is stiff for the explicit integrator (step from t = %.17g "

@@ -82,7 +82,8 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
 /* The state derivatives dx at the continuous states x, every other variable as in
  * `values` (parameters applied): the right-hand side an integrator evaluates many times
  * per step, so nothing is written into `values`. Return false, after logging, when a
- * derivative would not be finite. Models without continuous states are never asked. */
+ * derivative would not be finite, leaving dx untouched. Models without continuous states
+ * are never asked. */
 bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log);
 
 /* Co-Simulation only: advance discrete behaviour over [t, t + h], as decided from the

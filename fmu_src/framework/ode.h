@@ -40,7 +40,9 @@ typedef struct {
 } OdeStats;
 
 /* A hard cap on the internal steps of one call, so that an absurd problem fails with a
- * message instead of hanging. */
+ * message instead of hanging (the fuzzing build lowers it, tools/hardening.py). */
+#ifndef ODE_MAX_STEPS_PER_CALL
 #define ODE_MAX_STEPS_PER_CALL 500000L
+#endif
 
 #endif

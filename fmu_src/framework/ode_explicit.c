@@ -2,6 +2,7 @@
  * see ode_explicit.h for the contract. */
 #include "ode_explicit.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -169,6 +170,12 @@ bool ode_explicit_integrate(OdeExplicit *s, OdeCarry *carry_io, double t0, doubl
     OdeCarry carry = *carry_io;   /* written back only on success */
     outcome->looks_stiff = false;
     outcome->steps = 0;
+    /* as DOPRI5: below about ten units of roundoff no error test can be met */
+    if (!(rtol > 10.0 * DBL_EPSILON)) {
+        snprintf(outcome->message, sizeof outcome->message, "too much accuracy requested: the relative tolerance "
+                 "%g is below ten units of roundoff (%g)", rtol, 10.0 * DBL_EPSILON);
+        return false;
+    }
     if (!(t1 - t0 > 0.0)) {
         snprintf(outcome->message, sizeof outcome->message, "the step from t = %.17g to %.17g is empty or negative",
                  t0, t1);
@@ -196,7 +203,7 @@ bool ode_explicit_integrate(OdeExplicit *s, OdeCarry *carry_io, double t0, doubl
         const bool last = t + 1.01 * h >= t1;
         const double h_natural = h;
         if (last) h = t1 - t;
-        if (!(h > 16.0 * 2.220446049250313e-16 * fmax(fabs(t), fabs(t1)))) {
+        if (!(h > 16.0 * DBL_EPSILON * fmax(fabs(t), fabs(t1)))) {
             snprintf(outcome->message, sizeof outcome->message,
                      "the step size fell to %g at t = %.17g: the derivatives are too large", h, t);
             return false;

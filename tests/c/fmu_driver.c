@@ -536,7 +536,7 @@ static void group_lifecycle(void) {
     check(a.ok, "Co-Simulation run: %s", a.error);
     check(ref.ok, "Model Exchange run: %s", ref.error);
     for (int i = 0; i < N_STATES; i++)
-        check(fabs(a.x[i] - ref.x[i]) < 1e-7, "state %d after 5 s: CVODE %.17g, RK4 %.17g", i, a.x[i], ref.x[i]);
+        check(fabs(a.x[i] - ref.x[i]) < 1e-7, "state %d after 5 s: Co-Simulation %.17g, RK4 %.17g", i, a.x[i], ref.x[i]);
 
     if (check(fx_open(&fx, fmi2CoSimulation, "cs"), "fmi2Instantiate(CoSimulation)")) {
         for (int round = 0; round < 2; round++) {
@@ -1092,17 +1092,18 @@ static void bad_values(void) {
     for (size_t i = 0; i < sizeof calculated / sizeof calculated[0]; i++)
         REFUSED(&fx, api.SetReal(fx.c, &calculated[i], 1, &v), "fmi2SetReal", "a calculated variable");
     {
-        const fmi2ValueReference zero = 0;
+        /* Integer vr 0 is the Enumeration `integrator`, the only Integer-typed variable */
+        const fmi2ValueReference zero = 0, first_unknown_integer = VR_integrator + 1;
         const fmi2Integer i = 1;
         const fmi2Boolean b = fmi2True;
         const fmi2String s = "x";
         fmi2Integer io;
         fmi2Boolean bo;
         fmi2String so;
-        REFUSED(&fx, api.SetInteger(fx.c, &zero, 1, &i), "fmi2SetInteger", "no Integer variables");
+        REFUSED(&fx, api.SetInteger(fx.c, &first_unknown_integer, 1, &i), "fmi2SetInteger", "unknown Integer vr");
         REFUSED(&fx, api.SetBoolean(fx.c, &zero, 1, &b), "fmi2SetBoolean", "no Boolean variables");
         REFUSED(&fx, api.SetString(fx.c, &zero, 1, &s), "fmi2SetString", "no String variables");
-        REFUSED(&fx, api.GetInteger(fx.c, &zero, 1, &io), "fmi2GetInteger", "no Integer variables");
+        REFUSED(&fx, api.GetInteger(fx.c, &first_unknown_integer, 1, &io), "fmi2GetInteger", "unknown Integer vr");
         REFUSED(&fx, api.GetBoolean(fx.c, &zero, 1, &bo), "fmi2GetBoolean", "no Boolean variables");
         REFUSED(&fx, api.GetString(fx.c, &zero, 1, &so), "fmi2GetString", "no String variables");
         REFUSED(&fx, api.SetString(fx.c, NULL, 1, &s), "fmi2SetString", "NULL vr");
@@ -1293,7 +1294,7 @@ static void bad_steps(void) {
         OK(api.DoStep(fx.c, 100.0, 0.5, fmi2True), "step from the start time");
         fx_close(&fx);
     }
-    /* absurd tolerances: CVODE fails, the step is an error, the instance is in the error state */
+    /* absurd tolerances: the integrator fails, the step is an error, the instance is in the error state */
     const struct {
         const char *what;
         bool by_setup;
@@ -1310,8 +1311,8 @@ static void bad_steps(void) {
         ok = ok && api.EnterInitializationMode(fx.c) == fmi2OK && api.ExitInitializationMode(fx.c) == fmi2OK;
         check(ok, "%s: accepted at initialization (it lies in (0, 1))", absurd[k].what);
         REFUSED(&fx, api.DoStep(fx.c, 0.0, 0.01, fmi2True), "fmi2DoStep", absurd[k].what);
-        check(strstr(fx.log.all, "CVODE") != NULL, "%s: the message is CVODE's (log: \"%s\")", absurd[k].what,
-              fx.log.all);
+        check(strstr(fx.log.all, "too much accuracy requested") != NULL, "%s: the message says why (log: \"%s\")",
+              absurd[k].what, fx.log.all);
         check(get1(&fx, VR_q2) == 0.1, "%s: the states stay at the start of the failed step", absurd[k].what);
         REFUSED(&fx, api.DoStep(fx.c, 0.0, 0.01, fmi2True), "fmi2DoStep", "in the error state");
         check(strstr(fx.log.all, "error state") != NULL, "the message names the error state");
@@ -1534,7 +1535,7 @@ static void group_threads(void) {
     const long steps = quick ? 200 : 20000;
     for (int k = 0; k < N_THREADS; k++) {
         memset(&jobs[k], 0, sizeof jobs[k]);
-        /* alternately Co-Simulation (CVODE) and Model Exchange (the driver's RK4) */
+        /* alternately Co-Simulation (the FMU's integrator) and Model Exchange (the driver's RK4) */
         Scenario s = {k % 2 == 1, 0.3 + 0.35 * k, 0.5 + 0.25 * k, 0.7 + 0.1 * k, 1e-3, 0.0, steps, 2};
         jobs[k].scenario = s;
         jobs[k].barrier = &barrier;

@@ -13,13 +13,14 @@
  *
  *   clang -fsanitize=fuzzer,address,undefined ... (python build.py fuzz --seconds N)
  *   build/fuzz/fuzz_fmi2_replay FILE|DIR ...   (the same without libFuzzer, replay_main.c)
- *   -DFUZZ_PORTABLE_INTEGRATOR: linked with ode_portable.c instead of CVODE (--integrator portable)
  *
  * Work per input is bounded: at most MAX_OPS calls; Co-Simulation steps share a budget
- * of simulated time, which one step per input may exceed; and CVODE's limit of internal
- * steps per doStep is lowered from the FMU's 10^6 to FUZZ_MAX_STEPS (the build links
- * with -Wl,--wrap=CVodeSetMaxNumSteps): the same failure path, reached in milliseconds
- * instead of seconds (tests/c/fmu_driver.c checks the real limit once). */
+ * of simulated time, which one step per input may exceed; and the integrators' limit of
+ * internal steps per doStep is lowered from the FMU's to 10^4 (the build defines
+ * ODE_MAX_STEPS_PER_CALL, tools/hardening.py): the same failure path, reached in
+ * milliseconds instead of seconds. The input may choose either integrator (Integer vr 0,
+ * `integrator`); where CVODE is not linked in (--integrator portable), choosing it is
+ * refused like any invalid parameter. */
 #include <float.h>
 #include <math.h>
 #include <stdarg.h>
@@ -37,18 +38,6 @@
 #define STATES 4
 #define MAX_ARRAY 24
 #define SIM_BUDGET 20.0     /* seconds of simulated time per input, all steps together */
-#define FUZZ_MAX_STEPS 10000L
-
-/* ---- CVODE's step limit, lowered for fuzzing (see above) ---- */
-
-#ifndef FUZZ_PORTABLE_INTEGRATOR  /* built with ode_portable.c (no CVODE) instead */
-int __real_CVodeSetMaxNumSteps(void *cvode_mem, long int mxsteps);
-int __wrap_CVodeSetMaxNumSteps(void *cvode_mem, long int mxsteps);
-
-int __wrap_CVodeSetMaxNumSteps(void *cvode_mem, long int mxsteps) {
-    return __real_CVodeSetMaxNumSteps(cvode_mem, mxsteps < FUZZ_MAX_STEPS ? mxsteps : FUZZ_MAX_STEPS);
-}
-#endif
 
 /* ---- reading the input ---- */
 
@@ -330,16 +319,11 @@ static void op_do_step(Run *run, Input *in, Slot *slot) {
     if ((mode & 3) == 1) t += real(in) * 1e-12;
     else if ((mode & 3) == 2) t = real(in);
     const double h = real(in);
-    /* the work bound: positive finite steps spend the budget; one step may exceed it (not with
-     * the portable integrator, whose limit of internal steps stays at the FMU's) */
+    /* the work bound: positive finite steps spend the budget; one step may exceed it */
     if (h > 0.0 && isfinite(h)) {
         if (h > run->budget) {
-#ifdef FUZZ_PORTABLE_INTEGRATOR
-            return;
-#else
             if (run->huge_step_used) return;
             run->huge_step_used = true;
-#endif
         } else {
             run->budget -= h;
         }
