@@ -71,6 +71,7 @@
     <Category name="logStatusWarning" description="Warnings"/>
     <Category name="logStatusError" description="Errors: refused calls and values, failed steps"/>
     <Category name="logCalls" description="API calls"/>
+    <Category name="logIntegrator" description="Co-Simulation: the integrator's work in each step (steps, rejected steps, evaluations, convergence failures)"/>
   </LogCategories>
 
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01"/>

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Simulate dist/CartPole.fmu with FMPy, in Model Exchange (FMPy's CVode) and in
-Co-Simulation (CVODE inside the FMU), from the default start just off upright:
+Co-Simulation (the FMU's own integrator), from the default start just off upright:
 the pendulum falls and swings. Prints a summary and writes out/cartpole.png.
 
     python examples/simulate.py [--fmu dist/CartPole.fmu] [--stop-time 10] [--out out]
@@ -30,7 +30,7 @@ def simulate(fmu: Path, stop_time: float, step: float, start_values: dict | None
         "Model Exchange (FMPy CVode)": simulate_fmu(
             str(fmu), fmi_type="ModelExchange", stop_time=stop_time, output_interval=step,
             relative_tolerance=1e-12, start_values=start_values or {}, output=outputs),
-        "Co-Simulation (CVODE in the FMU)": simulate_fmu(
+        "Co-Simulation (integrator in the FMU)": simulate_fmu(
             str(fmu), fmi_type="CoSimulation", stop_time=stop_time, output_interval=step,
             start_values=start_values or {}, output=outputs),
     }

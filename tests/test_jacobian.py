@@ -426,19 +426,21 @@ def test_cs_jacobian_is_available_after_initialization(make_instance, vr, evalua
     assert not [m for s, _, m in log.messages if s == FMI2_ERROR and "illegal" not in m], log.text()
 
 
-def test_cs_with_analytic_jacobian_agrees_with_me(unzipdir):
-    """CVODE in the FMU now uses the analytic Jacobian (Newton iteration of its Adams
-    corrector): a wrong Jacobian slows convergence or, worse, converges to a wrong step
-    acceptance. CS at its default tolerance against FMPy's ME CVode at rtol 1e-12, 10 s from
-    the declared start: 1e-6 is >10 x the measured |CS - ME| (7e-8, see test_simulation.py)
-    and far below the O(1e-2 .. 1) difference of a wrong trajectory."""
+def test_cs_with_cvode_agrees_with_me(unzipdir):
+    """integrator = 2 (CVODE BDF, Newton iteration on the analytic Jacobian) at its default tolerance
+    against FMPy's ME CVode at rtol 1e-12, 10 s from the declared start: the same trajectory to 1e-5,
+    far below the O(1e-2 .. 1) difference of a wrong one. This checks the CVODE path end to end; a
+    wrong Jacobian alone would not show here (Newton converges anyway on this non-stiff set): that is
+    test_integrators.py::test_cvode_newton_iteration_converges_with_the_analytic_jacobian, on a stiff
+    set where the Jacobian decides whether Newton converges."""
     names = list(STATES)
-    cs = simulate_fmu(unzipdir, fmi_type="CoSimulation", stop_time=10.0, output=names)
+    cs = simulate_fmu(unzipdir, fmi_type="CoSimulation", stop_time=10.0, output=names,
+                      start_values={"integrator": 2})
     me = simulate_fmu(unzipdir, fmi_type="ModelExchange", stop_time=10.0, relative_tolerance=1e-12, output=names,
                       output_interval=0.01)
     assert len(cs) == len(me) and cs["time"][-1] == pytest.approx(10.0)
     assert np.allclose(cs["time"], me["time"], rtol=0, atol=1e-9)
     diff = max(np.max(np.abs(cs[n] - me[n])) for n in names)
-    assert diff < 1e-6, diff
+    assert diff < 1e-5, diff
     # and the pendulum really moved: it fell from q2 = 0.1 (not a trivially constant run)
     assert np.max(np.abs(cs["q2"])) > 1.0

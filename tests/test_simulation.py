@@ -1,5 +1,5 @@
 """Whole simulations of the FMU: Model Exchange through FMPy's CVode (BDF), Co-Simulation
-through the FMU's own CVODE (Adams, rtol parameter, default 1e-12), against each other,
+through the FMU's own integrator (Dormand-Prince 5(4), rtol parameter, default 1e-12), against each other,
 against an independent scipy DOP853 solution of the closed form, and against physics
 (energy balance, equilibria, small-oscillation period).
 
@@ -7,8 +7,8 @@ Accuracy figures quoted below were measured on this FMU (x86-64, FMPy 0.3.32, sc
 they explain the tolerances, the tests do not use them as expected values.
 
   default parameters (friction on), 10 s from q2 = 0.1 (the default start):
-    max |x - x_ref| over q1 q2 qd1 qd2: CS (default rtol) 2.7e-8, ME (CVode rtol 1e-12) 7.4e-8,
-    |CS - ME| 7e-8; the DOP853 reference (rtol = atol = 1e-13) agrees with DOP853 at 1e-14 to 9e-12.
+    max |x - x_ref| over q1 q2 qd1 qd2: CS (default rtol, 10 ms steps) 3e-11, ME (CVode rtol 1e-12)
+    7.4e-8, |CS - ME| 7e-8; the DOP853 reference (rtol = atol = 1e-13) agrees with DOP853 at 1e-14 to 9e-12.
   frictionless, same start: the swing passes within 0.1 rad of the upright (unstable)
     equilibrium twice a period, and each pass amplifies earlier errors; CS 1.1e-6 (in qd2,
     whose range is 10.8 rad/s), ME at rtol 1e-12 8.5e-6, at 1e-13 1.1e-6, at 1e-14 1.1e-7.
@@ -206,9 +206,7 @@ def run_cs(fmu, vr, steps, start_values=None, record=STATES):
 def test_cs_small_and_large_steps_agree(make_instance, vr):
     """10 000 steps of 1 ms against 20 of 0.5 s, default parameters, compared every 0.5 s:
     both are solutions to the same tolerance, so they must agree to the 1e-6 accuracy bound
-    used for ME/CS above. Measured 2.4e-7: the 1 ms run is the less accurate one (2.7e-7
-    from the reference, the 0.5 s run 3e-9), because every doStep restarts CVODE's Adams
-    method (CVodeReInit: order 1, new initial step), and 10 000 restarts add up."""
+    used for ME/CS above (test_integrators.py holds the default integrator to 1e-9)."""
     fmu, _ = make_instance("CS", name="steps")
     ts, xs = run_cs(fmu, vr, [1e-3] * 10000)
     tl, xl = run_cs(fmu, vr, [0.5] * 20)
@@ -240,8 +238,8 @@ def test_cs_random_step_sequence(make_instance, vr):
 
 
 def test_cs_one_step_of_ten_seconds(make_instance, vr):
-    """A single communication step over the whole run: CVODE takes all the internal steps it
-    needs (the step size is the master's business, not a limit on accuracy)."""
+    """A single communication step over the whole run: the integrator takes all the internal steps
+    it needs (the step size is the master's business, not a limit on accuracy)."""
     fmu, _ = make_instance("CS", name="one-step")
     t, x = run_cs(fmu, vr, [STOP])
     ref = reference(cf.Params(), X0, t)

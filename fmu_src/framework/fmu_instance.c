@@ -12,6 +12,7 @@ static const char *level_category(FmuLogLevel level) {
     case FMU_LOG_ERROR: return "logStatusError";
     case FMU_LOG_WARNING: return "logStatusWarning";
     case FMU_LOG_EVENT: return "logEvents";
+    case FMU_LOG_INTEGRATOR: return "logIntegrator";
     default: return "logCalls";
     }
 }
@@ -428,11 +429,16 @@ static FmuAdvance integrate(FmuInstance *inst, double h) {
         fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s", t0, h, outcome.message);
         return FMU_ADVANCE_FAILED;
     }
+    const OdeStats *c = &outcome.counts;
+    if (inst->logging_on)
+        fmu_log(inst, FMU_LOG_INTEGRATOR, "t = %.17g, h = %.17g, %s: %ld steps (%ld rejected), %ld right-hand "
+                "sides, %ld Jacobians, %ld convergence failures", t0, h, cvode ? "cvode" : "explicit", c->steps,
+                c->rejected_steps, c->rhs_evaluations, c->jacobian_evaluations, c->convergence_failures);
     if (outcome.looks_stiff && !inst->stiffness_warned) {
         inst->stiffness_warned = true;
         fmu_log(inst, FMU_LOG_WARNING, "the problem is stiff for the explicit integrator (step from t = %.17g "
                 "with h = %.17g took %ld steps, limited by stability, not accuracy): set integrator = 2 (cvode) "
-                "for these parameters", t0, h, outcome.steps);
+                "for these parameters", t0, h, c->steps);
         return FMU_ADVANCED_WITH_WARNING;
     }
     return FMU_ADVANCED;

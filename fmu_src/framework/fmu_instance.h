@@ -25,7 +25,8 @@ typedef enum {
     FMU_FATAL = 1u << 9
 } FmuState;
 
-typedef enum { FMU_LOG_ERROR, FMU_LOG_WARNING, FMU_LOG_EVENT, FMU_LOG_CALL } FmuLogLevel;
+/* each level but the first two has its log category (fmu_instance.c) */
+typedef enum { FMU_LOG_ERROR, FMU_LOG_WARNING, FMU_LOG_EVENT, FMU_LOG_CALL, FMU_LOG_INTEGRATOR } FmuLogLevel;
 
 /* delivers one formatted message to the importer */
 typedef void (*FmuLogSink)(void *env, const char *instance_name, FmuLogLevel level,

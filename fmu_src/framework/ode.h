@@ -27,17 +27,21 @@ typedef struct {
     unsigned nonstiff_hits;   /* and steps since that did not */
 } OdeCarry;
 
+/* Counters of an integrator: of one call (OdeOutcome), or accumulated over all calls since
+ * it was created (ode_*_stats). */
+typedef struct {
+    long steps;                    /* accepted steps */
+    long rejected_steps;           /* steps that failed the error test */
+    long rhs_evaluations, jacobian_evaluations;
+    long convergence_failures;     /* implicit methods: Newton iterations that did not converge */
+} OdeStats;
+
 /* What one integration reports besides the new state. */
 typedef struct {
     bool looks_stiff;         /* the explicit method is limited by stability, not accuracy */
-    long steps;               /* accepted steps of this call */
+    OdeStats counts;          /* the work of this call */
     char message[512];        /* why it failed, when it did */
 } OdeOutcome;
-
-/* Counters accumulated over all calls since the integrator was created. */
-typedef struct {
-    long steps, rejected_steps, rhs_evaluations, jacobian_evaluations;
-} OdeStats;
 
 /* A hard cap on the internal steps of one call, so that an absurd problem fails with a
  * message instead of hanging (the fuzzing build lowers it, tools/hardening.py). */

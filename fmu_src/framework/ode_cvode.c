@@ -109,8 +109,9 @@ bool ode_cvode_integrate(OdeCvode *s, OdeCarry *carry, double t0, double t1, dou
     memcpy(y, x, s->n * sizeof *x);
     memcpy(N_VGetArrayPointer(s->abstol), atol, s->n * sizeof *atol);
     s->last_error[0] = '\0';
+    const OdeStats none = {0, 0, 0, 0, 0};
     outcome->looks_stiff = false;
-    outcome->steps = 0;
+    outcome->counts = none;
 
     if (!check(s, start(s, t0), "initialization", message, size)) return false;
     if (!check(s, CVodeSVtolerances(s->cvode, rtol, s->abstol), "tolerance setup", message, size))
@@ -126,17 +127,21 @@ bool ode_cvode_integrate(OdeCvode *s, OdeCarry *carry, double t0, double t1, dou
     sunrealtype t = t0;
     int flag = CVode(s->cvode, t1, s->y, &t, CV_NORMAL);
 
-    long steps = 0, rhs = 0, jac = 0, rhs_ls = 0, error_test_failures = 0;
-    CVodeGetNumSteps(s->cvode, &steps);
+    /* the counters of this call (CVodeReInit has zeroed them) */
+    long rhs = 0, rhs_ls = 0;
+    OdeStats *c = &outcome->counts;
+    CVodeGetNumSteps(s->cvode, &c->steps);
+    CVodeGetNumErrTestFails(s->cvode, &c->rejected_steps);
     CVodeGetNumRhsEvals(s->cvode, &rhs);
-    CVodeGetNumJacEvals(s->cvode, &jac);
     CVodeGetNumLinRhsEvals(s->cvode, &rhs_ls);
-    CVodeGetNumErrTestFails(s->cvode, &error_test_failures);
-    s->stats.steps += steps;
-    s->stats.rejected_steps += error_test_failures;
-    s->stats.rhs_evaluations += rhs + rhs_ls;
-    s->stats.jacobian_evaluations += jac;
-    outcome->steps = steps;
+    c->rhs_evaluations = rhs + rhs_ls;
+    CVodeGetNumJacEvals(s->cvode, &c->jacobian_evaluations);
+    CVodeGetNumNonlinSolvConvFails(s->cvode, &c->convergence_failures);
+    s->stats.steps += c->steps;
+    s->stats.rejected_steps += c->rejected_steps;
+    s->stats.rhs_evaluations += c->rhs_evaluations;
+    s->stats.jacobian_evaluations += c->jacobian_evaluations;
+    s->stats.convergence_failures += c->convergence_failures;
 
     if (!check(s, flag, "integration", message, size)) return false;
     /* with derivatives near the overflow limit CVODE can "succeed" with steps of size 0 */

@@ -32,6 +32,6 @@ bool ode_cvode_integrate(OdeCvode *solver, OdeCarry *carry, double t0, double t1
 
 OdeStats ode_cvode_stats(const OdeCvode *solver) {
     (void)solver;
-    OdeStats none = {0, 0, 0, 0};
+    OdeStats none = {0, 0, 0, 0, 0};
     return none;
 }

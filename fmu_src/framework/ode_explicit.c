@@ -92,6 +92,7 @@ static double wrms(const OdeExplicit *s, const double *v, const double *a, const
 
 static bool evaluate(OdeExplicit *s, double t, const double *x, double *dx, OdeOutcome *outcome) {
     s->stats.rhs_evaluations++;
+    outcome->counts.rhs_evaluations++;
     if (s->rhs(s->user, t, x, dx)) return true;
     snprintf(outcome->message, sizeof outcome->message,
              "the right-hand side could not be evaluated at t = %.17g", t);
@@ -168,8 +169,9 @@ bool ode_explicit_integrate(OdeExplicit *s, OdeCarry *carry_io, double t0, doubl
                             const double *atol, OdeOutcome *outcome) {
     const size_t n = s->n;
     OdeCarry carry = *carry_io;   /* written back only on success */
+    const OdeStats none = {0, 0, 0, 0, 0};
     outcome->looks_stiff = false;
-    outcome->steps = 0;
+    outcome->counts = none;
     /* as DOPRI5: below about ten units of roundoff no error test can be met */
     if (!(rtol > 10.0 * DBL_EPSILON)) {
         snprintf(outcome->message, sizeof outcome->message, "too much accuracy requested: the relative tolerance "
@@ -221,11 +223,12 @@ bool ode_explicit_integrate(OdeExplicit *s, OdeCarry *carry_io, double t0, doubl
             memcpy(s->y, s->y_new, n * sizeof *x);
             memcpy(s->k[0], s->k[STAGES - 1], n * sizeof *x);   /* first same as last */
             s->stats.steps++;
-            outcome->steps++;
+            outcome->counts.steps++;
             h = last && h < h_natural ? fmin(h_natural, h / factor) : h / factor;
             rejected = false;
         } else {
             s->stats.rejected_steps++;
+            outcome->counts.rejected_steps++;
             h = h / fmin(MAX_SHRINK, e / SAFETY);
             rejected = true;
         }
