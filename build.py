@@ -13,7 +13,9 @@ Each model is compiled from the source files its modelDescription.xml lists
 (<SourceFiles>), against C tables that tools/codegen.py generates from the same
 XML, with the FMI 2.0 headers shipped by fmpy. CVODE is linked statically from
 the system's SUNDIALS (Debian: libsundials-dev), so the FMU needs only libc and
-libm at run time. Running it twice gives the same FMU, byte for byte.
+libm at run time. Running it twice gives the same FMU, byte for byte; a run compiles only the
+binaries whose sources, headers, generated tables, flags or compiler changed (tools/buildcache.py),
+and packages every FMU again.
 
 tools/portability.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64 binaries
 (cross-compiled when x86_64-w64-mingw32-gcc is installed, or required by --platform win64).
@@ -33,10 +35,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / "tools"))
+import buildcache  # noqa: E402  (rebuild only what changed: tools/buildcache.py)
 import codegen  # noqa: E402
 import docgen  # noqa: E402
 import hardening  # noqa: E402
 import portability  # noqa: E402  (FMI 3.0 FMUs, win64 binaries: tools/portability.py)
+import provenance  # noqa: E402  (generationDateAndTime: tools/provenance.py)
 
 sys.path.insert(0, str(ROOT / "examples" / "cosim"))
 import ssp as loop_ssp  # noqa: E402  (the closed-loop SSP, examples/cosim/ssp.py)
@@ -88,13 +92,24 @@ def say(message: str) -> None:
     print(f"[build] {message}", flush=True)
 
 
-def run(cmd: list[str]) -> None:
+def run(cmd: list[str]) -> bool:
+    """Run a compiler command; one with ``-o OUT`` is skipped when OUT is what the same command made
+    from the same inputs (tools/buildcache.py). True when the command ran."""
+    digest = buildcache.key(cmd, ROOT) if buildcache.output_of(cmd) else None
+    if digest and buildcache.up_to_date(cmd, ROOT, digest):
+        out = ROOT / buildcache.output_of(cmd)
+        say(f"  up to date: {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}")
+        return False
+    buildcache.forget(cmd, ROOT)
     try:
         subprocess.run(cmd, check=True, cwd=ROOT)
     except FileNotFoundError:
         raise BuildError(f"{cmd[0]} not found: install a C compiler (Debian: apt-get install build-essential)")
     except subprocess.CalledProcessError as e:
         raise BuildError(f"command failed with exit code {e.returncode}: {' '.join(cmd)}")
+    if digest:
+        buildcache.remember(cmd, ROOT, digest)
+    return True
 
 
 def compiler() -> str:
@@ -177,8 +192,8 @@ def compile_model(model: ModelBuild, cc: str, fmi_include: Path, build_root: Pat
         link = ["-Wl,--exclude-libs,ALL", *map(str, archives), "-lm"]
     # the XML lists the portable integrator; the binary links CVODE instead (tools/portability.py)
     compiled = portability.binary_sources(sources, model.needs_cvode)
-    run([cc, *cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o", str(binary), *link])
-    say(f"{model.identifier}: compiled {len(sources)} sources into {binary.relative_to(ROOT)}")
+    if run([cc, *cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o", str(binary), *link]):
+        say(f"{model.identifier}: compiled {len(sources)} sources into {binary.relative_to(ROOT)}")
     check_binary(binary, allowed_libs)
     return parsed, binary, sources, gen_dir
 
@@ -191,7 +206,8 @@ def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: l
               dist: Path = DIST, extra: list[tuple[str, bytes]] = ()) -> Path:
     fmu = dist / f"{model.identifier}.fmu"
     entries: list[tuple[str, bytes]] = [
-        ("modelDescription.xml", model.xml.read_bytes()),
+        # the repository's XML with generationDateAndTime (the last commit's date, tools/provenance.py)
+        ("modelDescription.xml", provenance.stamp(model.xml.read_bytes())),
         (f"binaries/linux64/{model.identifier}.so", binary.read_bytes()),
         *extra,  # binaries of other platforms
     ]
@@ -222,10 +238,15 @@ def main(argv: list[str] | None = None) -> int:
         import bench
         return bench.main(argv[1:], sys.modules[__name__])
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("target", nargs="?", choices=["fmu", "fuzz", "bench"], default="fmu",
+                        help="fmu (default): the FMUs; fuzz: build and run the libFuzzer harness "
+                             "(tools/hardening.py); bench: the benchmarks (tools/bench.py, see build.py bench --help)")
     parser.add_argument("--clean", action="store_true", help="remove build/ and dist/ first")
     hardening.add_arguments(parser)
     portability.add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.target == "bench":  # only reached with options before it: bench takes its own
+        parser.error("bench takes its own options: python build.py bench [--json PATH] [--update-readme] ...")
     try:
         if args.clean:
             shutil.rmtree(BUILD, ignore_errors=True)

@@ -34,13 +34,15 @@ fi
 rm -f build/fuzz-probe build/fuzz-probe.c
 
 .venv/bin/python build.py --sanitize
-# the release build's own checks (its binary's dependencies, byte-identical rebuilds of dist/, the
+# the release build's own checks (its binary's dependencies, byte-identical and incremental rebuilds of dist/, the
 # cross-compiled Windows DLLs under wine) do not apply to the sanitized build
 CARTPOLE_DIST=dist/sanitize .venv/bin/python tools/hardening.py run-sanitized build/sanitize/reports -- \
     .venv/bin/python -m pytest -ra -p no:cacheprovider --ignore tests/test_windows.py \
     --deselect tests/test_interface.py::test_binary_needs_only_libc_and_libm \
     --deselect tests/test_interface.py::test_dist_equals_a_fresh_build \
     --deselect tests/test_interface.py::test_build_is_idempotent \
+    --deselect tests/test_interface.py::test_unchanged_rebuild_compiles_nothing \
+    --deselect tests/test_interface.py::test_changed_source_rebuilds_only_its_binaries \
     "$@" tests
 
 if [ "${FUZZ_SECONDS:-60}" -gt 0 ]; then

@@ -6,6 +6,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 
 
@@ -32,3 +34,82 @@ def test_broken_compiler_stops_the_build(tmp_path, fmu_path):
     assert done.returncode == 1
     assert "command failed with exit code 3" in done.stderr
     assert fmu_path.read_bytes() == before           # the packaged FMU is untouched
+
+
+# ---- rebuild only what changed (tools/buildcache.py, build.run) ----
+
+def _load_build():
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("build_under_test", ROOT / "build.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def _tiny_project(tmp_path):
+    (tmp_path / "inc").mkdir()
+    (tmp_path / "inc" / "answer.h").write_text("#define ANSWER 42\n")
+    (tmp_path / "lib.c").write_text('#include "answer.h"\nint answer(void) { return ANSWER; }\n')
+    out = tmp_path / "out" / "libanswer.so"
+    out.parent.mkdir()
+    return [f"-I{tmp_path / 'inc'}", str(tmp_path / "lib.c"), "-o", str(out)], out
+
+
+def test_compile_is_reused_until_an_input_changes(tmp_path):
+    build = _load_build()
+    args, out = _tiny_project(tmp_path)
+    cmd = ["cc", "-shared", "-fPIC", "-O2", *args]
+    assert build.run(cmd) is True                      # first time: compiled
+    first = out.read_bytes()
+    assert build.run(cmd) is False                     # unchanged: reused
+    assert out.read_bytes() == first
+    assert build.run(["cc", "-shared", "-fPIC", "-O1", *args]) is True   # another flag
+    assert build.run(["cc", "-shared", "-fPIC", "-O1", *args]) is False
+    (tmp_path / "inc" / "answer.h").write_text("#define ANSWER 43\n")  # a header of an -I folder
+    assert build.run(cmd) is True
+    (tmp_path / "lib.c").write_text((tmp_path / "lib.c").read_text() + "/* */\n")  # the source
+    assert build.run(cmd) is True
+    assert build.run(cmd) is False
+    out.write_bytes(b"changed by hand")                # an output that is not what the command wrote
+    assert build.run(cmd) is True
+    assert out.read_bytes() != b"changed by hand"
+
+
+def test_a_failed_compile_leaves_no_key(tmp_path):
+    build = _load_build()
+    args, out = _tiny_project(tmp_path)
+    cmd = ["cc", "-shared", "-fPIC", *args]
+    assert build.run(cmd) is True
+    (tmp_path / "lib.c").write_text("this is not C\n")
+    with pytest.raises(build.BuildError):
+        build.run(cmd)
+    assert not build.buildcache.key_file(out).exists()
+    (tmp_path / "lib.c").write_text("int answer(void) { return 1; }\n")
+    assert build.run(cmd) is True
+
+
+def test_key_includes_the_compiler_version(tmp_path):
+    """The same compiler path, upgraded: its --version changes, and so does the key."""
+    build = _load_build()
+    args, _ = _tiny_project(tmp_path)
+    version = tmp_path / "version"
+    compiler = tmp_path / "mycc"
+    compiler.write_text(f'#!/bin/sh\nif [ "$1" = --version ]; then cat "{version}"; exit 0; fi\nexec cc "$@"\n')
+    compiler.chmod(0o755)
+    cmd = [str(compiler), "-shared", "-fPIC", *args]
+    version.write_text("mycc 1.0\n")
+    assert build.run(cmd) is True
+    build.buildcache._versions.clear()
+    assert build.run(cmd) is False
+    version.write_text("mycc 2.0\n")
+    build.buildcache._versions.clear()
+    assert build.run(cmd) is True
+
+
+def test_help_lists_every_target():
+    done = subprocess.run([sys.executable, str(ROOT / "build.py"), "--help"], capture_output=True, text=True)
+    assert done.returncode == 0
+    assert "{fmu,fuzz,bench}" in done.stdout
+    bench = subprocess.run([sys.executable, str(ROOT / "build.py"), "bench", "--help"], capture_output=True, text=True)
+    assert bench.returncode == 0 and "--update-readme" in bench.stdout

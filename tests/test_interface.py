@@ -6,6 +6,7 @@ the binary, and against the C tables generated from the XML."""
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 import shutil
 import subprocess
@@ -19,6 +20,9 @@ from fmpy.util import fmu_info
 from fmpy.validation import validate_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+import provenance  # noqa: E402
+
 GEN_HEADER = ROOT / "build" / "CartPole" / "gen" / "model_variables.h"
 
 # SPEC.md, "FMI interface": name -> (causality, allowed variabilities, unit, start)
@@ -242,7 +246,8 @@ def test_fmu_contents(fmu_path, xml_root):
     with zipfile.ZipFile(fmu_path) as z:
         names = set(z.namelist())
         assert z.testzip() is None
-        assert z.read("modelDescription.xml") == (ROOT / "modelDescription.xml").read_bytes()
+        # the repository's XML, with the generation date stamped at packaging (tools/provenance.py)
+        assert z.read("modelDescription.xml") == provenance.stamp((ROOT / "modelDescription.xml").read_bytes())
         documentation = z.read("documentation/index.html").decode()
         licences = [n for n in names if n.startswith("documentation/licenses/") and "SUNDIALS" in n]
         licence_text = b"".join(z.read(n) for n in licences).decode(errors="replace")
@@ -320,32 +325,96 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def _build(tree: Path) -> Path:
+def _build(tree: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     out = subprocess.run([sys.executable, str(tree / "build.py")], cwd=tree, capture_output=True, text=True,
-                         timeout=120)
+                         timeout=180, env=env)
     assert out.returncode == 0, f"build.py failed:\n{out.stdout}\n{out.stderr}"
-    return tree / "dist" / "CartPole.fmu"
+    return out
+
+
+def _fmus(tree: Path) -> dict[str, str]:
+    dist = tree / "dist"
+    return {str(p.relative_to(dist)): _sha256(p) for p in sorted([*dist.glob("*.fmu"), *dist.glob("fmi3/*.fmu")])}
 
 
 @pytest.fixture(scope="module")
-def two_builds(tmp_path_factory) -> tuple[dict[str, str], dict[str, str]]:
-    """sha256 of every FMU build.py writes, after a first and a second run in a copy
-    of the project: dist/, which the other tests use, is never rewritten mid-run."""
-    tree = tmp_path_factory.mktemp("rebuild") / "project"
+def build_tree(tmp_path_factory) -> tuple[Path, dict[str, str], Path]:
+    """A copy of the project (dist/, which the other tests use, is never rewritten mid-run), the
+    environment to build it in, whose C compilers (cc, and mingw-w64's when installed) write
+    every command line they run to a log, and that log."""
+    base = tmp_path_factory.mktemp("rebuild")
+    tree = base / "project"
     shutil.copytree(ROOT, tree, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "dist", "__pycache__", ".pytest_cache", "*.fmu", "*.ssp"))
+        ".git", ".venv", "build", "dist", "out", "__pycache__", ".pytest_cache", "*.fmu", "*.ssp"))
+    log = base / "compilers.log"
+    log.write_text("")
+    wrappers = base / "bin"
+    wrappers.mkdir()
+    for name in ("cc", "x86_64-w64-mingw32-gcc"):
+        real = shutil.which(name)
+        if real:
+            wrapper = wrappers / name
+            wrapper.write_text(f'#!/bin/sh\nprintf \'%s\\n\' "$*" >> "{log}"\nexec "{real}" "$@"\n')
+            wrapper.chmod(0o755)
+    # the copy is no git checkout: it takes this tree's generation date (tools/provenance.py)
+    env = {**os.environ, "CC": "cc", "PATH": f"{wrappers}{os.pathsep}{os.environ['PATH']}",
+           "SOURCE_DATE_EPOCH": str(provenance.generation_epoch(ROOT))}
+    return tree, env, log
 
-    def build() -> dict[str, str]:
-        fmu = _build(tree)
-        return {p.name: _sha256(p) for p in sorted(fmu.parent.glob("*.fmu"))}
 
-    return build(), build()
+@pytest.fixture(scope="module")
+def two_builds(build_tree) -> tuple[dict[str, str], dict[str, str]]:
+    """sha256 of every FMU build.py writes, after a first run and a second one from scratch
+    (build/ removed, so that every binary is compiled again)."""
+    tree, env, _ = build_tree
+    _build(tree, env)
+    first = _fmus(tree)
+    shutil.rmtree(tree / "build")
+    _build(tree, env)
+    return first, _fmus(tree)
+
+
+def _compilations(log: Path) -> list[str]:
+    """The commands of the log that compile something (not `cc --version`)."""
+    return [line for line in log.read_text().splitlines() if line.strip() != "--version"]
 
 
 def test_build_is_idempotent(two_builds):
     first, second = two_builds
-    assert "CartPole.fmu" in first
-    assert first == second, "running build.py again changed an FMU"
+    assert "CartPole.fmu" in first and "fmi3/CartPole.fmu" in first
+    assert first == second, "compiling everything again changed an FMU"
+
+
+def test_unchanged_rebuild_compiles_nothing(two_builds, build_tree):
+    """tools/buildcache.py: a second run with nothing changed runs no compiler and writes the same bytes."""
+    tree, env, log = build_tree
+    log.write_text("")
+    out = _build(tree, env)
+    assert _compilations(log) == [], "an unchanged rebuild ran a compiler"
+    assert "up to date: build/CartPole/binaries/linux64/CartPole.so" in out.stdout
+    assert _fmus(tree) == two_builds[1]
+
+
+def test_changed_source_rebuilds_only_its_binaries(two_builds, build_tree):
+    """A changed source recompiles the binaries made from it, and only those."""
+    tree, env, log = build_tree
+    before = _fmus(tree)
+    source = tree / "fmu_src" / "controller" / "control_law.c"
+    source.write_text(source.read_text() + "\n/* touched by test_changed_source_rebuilds_only_its_binaries */\n")
+    log.write_text("")
+    _build(tree, env)
+    outputs = sorted(Path(c.split(" -o ")[1].split()[0]).relative_to(tree).as_posix() for c in _compilations(log))
+    expected = ["build/CartPoleController/binaries/linux64/CartPoleController.so",
+                "build/fmi3/CartPoleController/binaries/x86_64-linux/CartPoleController.so"]
+    if shutil.which("x86_64-w64-mingw32-gcc"):
+        expected += ["build/CartPoleController/binaries/win64/CartPoleController.dll",
+                     "build/fmi3/CartPoleController/binaries/x86_64-windows/CartPoleController.dll"]
+    assert outputs == sorted(expected)
+    after = _fmus(tree)
+    for name in ("CartPole.fmu", "fmi3/CartPole.fmu"):
+        assert after[name] == before[name]
+    for name in ("CartPoleController.fmu", "fmi3/CartPoleController.fmu"):
+        assert after[name] != before[name]   # its sources/control_law.c changed
 
 
 def test_dist_equals_a_fresh_build(two_builds, fmu_path):

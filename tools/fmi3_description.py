@@ -17,7 +17,9 @@ The FMI 2.0 XML stays the one source of truth. This module translates it:
   ``providesDirectionalDerivative`` (the FMI 3.0 layer computes adjoints from the same tangents),
   Co-Simulation gets ``hasEventMode="true"`` (the FMI 3.0 layer supports event mode);
 - the instantiation token is the FMI 2.0 GUID, so an FMU state saved by one version of the
-  FMU restores in the other.
+  FMU restores in the other;
+- ``generationDateAndTime``, which the FMI 2.0 XML of the repository leaves to packaging, is
+  stamped as for FMI 2.0 (tools/provenance.py: the last commit's date).
 
 Anything the translation does not know (an attribute, a TypeDefinition, a String variable) is
 refused with ModelDescriptionError rather than dropped silently.
@@ -29,6 +31,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import codegen
+import provenance
 
 FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 FMI3_API_SOURCE = "fmi3_api.c"
@@ -144,9 +147,11 @@ def model_description(fmi2_xml: Path) -> str:
     root = ET.Element("fmiModelDescription", fmiVersion="3.0")
     root.set("modelName", root2.get("modelName"))
     root.set("instantiationToken", root2.get("guid"))
+    stamped = {"generationTool": provenance.GENERATION_TOOL, "generationDateAndTime": provenance.generation_date()}
     for name in ROOT_ATTRIBUTES[1:]:
-        if root2.get(name) is not None:
-            root.set(name, root2.get(name))
+        value = root2.get(name, stamped.get(name))
+        if value is not None:
+            root.set(name, value)
 
     me, cs = root2.find("ModelExchange"), root2.find("CoSimulation")
     if me is not None:

@@ -50,8 +50,7 @@ FUZZ_MAX_LEN = 1024
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("target", nargs="?", choices=["fmu", "fuzz"], default="fmu",
-                        help="fmu (default): the FMUs; fuzz: build and run the libFuzzer harness")
+    """The options of --sanitize and of the target fuzz (build.py declares the targets)."""
     parser.add_argument("--sanitize", nargs="?", const="address", choices=sorted(VARIANTS),
                         help="build sanitized FMUs into dist/sanitize/ (address: ASan+UBSan, the default) "
                              "or dist/tsan/ (thread)")

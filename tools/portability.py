@@ -18,7 +18,8 @@ Co-Simulation with continuous states that is ``ode_portable.c`` (Dormand-Prince 
 dependency), since CVODE cannot travel as source. The binaries this project ships are compiled
 with ``ode_cvode.c`` (SUNDIALS CVODE, linked statically) in its place: ``binary_sources`` makes
 that one substitution, for every platform. So the XML that is packaged is the XML of the
-repository, byte for byte, and ``sources/`` builds as it is (tests/test_source_build.py).
+repository, byte for byte (but for the generationDateAndTime stamped at packaging,
+tools/provenance.py), and ``sources/`` builds as it is (tests/test_source_build.py).
 """
 
 from __future__ import annotations
