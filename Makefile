@@ -1,11 +1,15 @@
 # Convenience targets; the scripts do the work (and install what is missing).
-.PHONY: run test build bench clean test-sanitize fuzz
+.PHONY: run test test-quick build bench clean test-sanitize fuzz
 
 run:
 	bash scripts/run.sh
 
 test:
 	bash scripts/test.sh
+
+# the release suite only (no sanitizer suite, no fuzzing): about a third of `make test`
+test-quick:
+	bash scripts/test.sh --quick
 
 build:
 	bash scripts/setup.sh

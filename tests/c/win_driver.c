@@ -4,11 +4,14 @@
  * result with 17 significant digits. tests/test_windows.py runs it cross-compiled under wine
  * against the .dll and natively against the .so, and compares the two outputs.
  *
- *   win_driver fmi2|fmi3 LIBRARY TOKEN cartpole VR_q1 VR_q2 VR_qd1 VR_qd2 VR_tau1 VR_E VR_der_qd1
+ *   win_driver fmi2|fmi3 LIBRARY TOKEN cartpole VR_q1 VR_q2 VR_qd1 VR_qd2 VR_tau1 VR_E VR_der_qd1 [SAVE [LOAD]]
  *   win_driver fmi2|fmi3 LIBRARY TOKEN controller VR_q1 VR_q2 VR_qd1 VR_qd2 VR_tau1 VR_mode
  *
- * Value references come from the model description, read by the test. Exit code 0 when every
- * call succeeded. */
+ * Value references come from the model description, read by the test. The Co-Simulation FMU
+ * state serialized at 5 s is printed in hex (state_hex) and, with SAVE (a path, or - for none),
+ * written to that file; with LOAD, the serialized state in that file (saved by another binary,
+ * e.g. the other platform's) is deserialized and restored, and the run continued from it to 10 s
+ * (restored_final). Exit code 0 when every call succeeded. */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -46,6 +49,7 @@ static Function symbol(const char *name) {
 #define LOAD(type, name) type *name = (type *)symbol(#name)
 
 static int failures;
+static const char *save_path, *load_path;   /* the optional SAVE and LOAD arguments */
 
 static void check(int status, const char *what) {
     if (status != 0) {
@@ -58,6 +62,41 @@ static void print_values(const char *label, double t, const double *v, size_t n)
     printf("%s %.17g", label, t);
     for (size_t i = 0; i < n; i++) printf(" %.17g", v[i]);
     printf("\n");
+}
+
+static void print_bytes(const char *label, const unsigned char *bytes, size_t n) {
+    printf("%s ", label);
+    for (size_t i = 0; i < n; i++) printf("%02x", bytes[i]);
+    printf("\n");
+}
+
+static void save_state(const unsigned char *bytes, size_t n) {
+    if (!save_path || strcmp(save_path, "-") == 0) return;
+    FILE *f = fopen(save_path, "wb");
+    if (!f || fwrite(bytes, 1, n, f) != n || fclose(f) != 0) {
+        fprintf(stderr, "cannot write %s\n", save_path);
+        exit(2);
+    }
+}
+
+/* the serialized state in LOAD (NULL without it) */
+static unsigned char *load_state(size_t *n) {
+    if (!load_path) return NULL;
+    FILE *f = fopen(load_path, "rb");
+    if (!f) { fprintf(stderr, "cannot read %s\n", load_path); exit(2); }
+    unsigned char *bytes = NULL;
+    size_t used = 0, got;
+    unsigned char chunk[4096];
+    while ((got = fread(chunk, 1, sizeof chunk, f)) > 0) {
+        unsigned char *grown = realloc(bytes, used + got);
+        if (!grown) { fprintf(stderr, "out of memory\n"); exit(2); }
+        bytes = grown;
+        memcpy(bytes + used, chunk, got);
+        used += got;
+    }
+    fclose(f);
+    *n = used;
+    return bytes;
 }
 
 /* ---- FMI 2.0 ---- */
@@ -179,7 +218,21 @@ static void fmi2_cartpole(const char *guid, const unsigned *vr) {
     check(fmi2GetReal(cs, states, 4, x), "fmi2GetReal");
     printf("state_round_trip %s\n", memcmp(x, first, sizeof x) == 0 ? "identical" : "differs");
     printf("state_bytes %zu\n", size);
+    print_bytes("state_hex", bytes, size);
+    save_state(bytes, size);
     free(bytes);
+    size_t foreign_size = 0;
+    unsigned char *foreign = load_state(&foreign_size);
+    if (foreign) {   /* a state another binary saved at 5 s: restore it here and go on to 10 s */
+        fmi2FMUstate state = NULL;
+        check(fmi2DeSerializeFMUstate(cs, (const fmi2Byte *)foreign, foreign_size, &state), "fmi2DeSerializeFMUstate");
+        check(fmi2SetFMUstate(cs, state), "fmi2SetFMUstate");
+        check(fmi2FreeFMUstate(cs, &state), "fmi2FreeFMUstate");
+        for (int n = 500; n < 1000; n++) check(fmi2DoStep(cs, n * 0.01, 0.01, fmi2True), "fmi2DoStep");
+        check(fmi2GetReal(cs, states, 4, x), "fmi2GetReal");
+        print_values("restored_final", 10.0, x, 4);
+        free(foreign);
+    }
     check(fmi2Terminate(cs), "fmi2Terminate");
     fmi2FreeInstance(cs);
 }
@@ -333,7 +386,22 @@ static void fmi3_cartpole(const char *token, const unsigned *vr) {
     check(fmi3GetFloat64(cs, states, 4, x, 4), "fmi3GetFloat64");
     printf("state_round_trip %s\n", memcmp(x, first, sizeof x) == 0 ? "identical" : "differs");
     printf("state_bytes %zu\n", size);
+    print_bytes("state_hex", bytes, size);
+    save_state(bytes, size);
     free(bytes);
+    size_t foreign_size = 0;
+    unsigned char *foreign = load_state(&foreign_size);
+    if (foreign) {   /* a state another binary saved at 5 s: restore it here and go on to 10 s */
+        fmi3FMUState state = NULL;
+        check(fmi3DeserializeFMUState(cs, foreign, foreign_size, &state), "fmi3DeserializeFMUState");
+        check(fmi3SetFMUState(cs, state), "fmi3SetFMUState");
+        check(fmi3FreeFMUState(cs, &state), "fmi3FreeFMUState");
+        for (int n = 500; n < 1000; n++)
+            check(fmi3DoStep(cs, n * 0.01, 0.01, fmi3True, &b[0], &b[1], &b[2], &last_time), "fmi3DoStep");
+        check(fmi3GetFloat64(cs, states, 4, x, 4), "fmi3GetFloat64");
+        print_values("restored_final", 10.0, x, 4);
+        free(foreign);
+    }
     check(fmi3Terminate(cs), "fmi3Terminate");
     fmi3FreeInstance(cs);
 }
@@ -379,10 +447,12 @@ int main(int argc, char **argv) {
     const int fmi3 = strcmp(argv[1], "fmi3") == 0;
     const int controller = strcmp(argv[4], "controller") == 0;
     const int n_vr = controller ? 6 : 7;
-    if (argc != 5 + n_vr) {
-        fprintf(stderr, "%s needs %d value references\n", argv[4], n_vr);
+    if (argc < 5 + n_vr || argc > 5 + n_vr + (controller ? 0 : 2)) {
+        fprintf(stderr, "%s needs %d value references%s\n", argv[4], n_vr, controller ? "" : " [SAVE [LOAD]]");
         return 2;
     }
+    if (argc > 5 + n_vr) save_path = argv[5 + n_vr];
+    if (argc > 6 + n_vr) load_path = argv[6 + n_vr];
     unsigned vr[7];
     for (int i = 0; i < n_vr; i++) vr[i] = (unsigned)strtoul(argv[5 + i], NULL, 10);
 #ifdef _WIN32
