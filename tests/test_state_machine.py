@@ -461,13 +461,76 @@ def test_unsupported_optional_function(kind, function, arguments, reason, make_i
     fmu.doStep(0.01, 0.01)  # no harm done
 
 
+# A capability declared false must be refused. The framework takes its capability flags from the
+# model description (tools/codegen.py: providesDirectionalDerivative, canGetAndSetFMUstate; the
+# serialization functions are gated with the FMU state), so the shipped CartPole, which declares
+# them all, is built once more from a copy of its XML with all of them false.
+CAPABILITIES_OFF = ("canGetAndSetFMUstate", "canSerializeFMUstate", "providesDirectionalDerivative")
+GATED_REASON = {"fmi2GetDirectionalDerivative": "providesDirectionalDerivative is false"}
+
+
+@pytest.fixture(scope="module")
+def gated_variant(tmp_path_factory):
+    """(model description, extracted folder) of CartPole built with every optional capability off,
+    in build/gated-capabilities/ (tools/buildcache.py rebuilds it only when its inputs change)."""
+    import dataclasses
+    import importlib.util
+    import re
+    import sys
+
+    from conftest import ROOT
+    from fmpy import extract, read_model_description
+    spec = importlib.util.spec_from_file_location("cartpole_build_gated", ROOT / "build.py")
+    build = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = build  # dataclasses look their module up
+    spec.loader.exec_module(build)
+
+    work = ROOT / "build" / "gated-capabilities"
+    work.mkdir(parents=True, exist_ok=True)
+    text = (ROOT / "modelDescription.xml").read_text()
+    for capability in CAPABILITIES_OFF:
+        text, n = re.subn(rf'\b{capability}="true"', f'{capability}="false"', text)
+        assert n == 2, f"{capability}: expected on ModelExchange and CoSimulation, replaced {n}"
+    xml = work / "modelDescription.xml"
+    xml.write_text(text)
+    model = dataclasses.replace(next(m for m in build.MODELS if m.identifier == "CartPole"), xml=xml)
+    parsed, binary, sources, gen_dir = build.compile_model(model, build.compiler(), build.fmi_headers(),
+                                                           build_root=work / "build")
+    fmu = build.write_fmu(model, parsed, binary, sources, gen_dir, dist=work / "dist")
+    md = read_model_description(str(fmu))
+    return md, extract(str(fmu), unzipdir=str(tmp_path_factory.mktemp("gated")))
+
+
+@pytest.fixture
+def make_gated(gated_variant):
+    from conftest import _Instances
+    instances = _Instances(*gated_variant)
+    yield lambda kind="ME", name="instance", logger=None: instances.make(kind, name, logger)
+    instances.free_all()
+
+
 @pytest.mark.parametrize("kind,function,arguments", GATED, ids=[f"{k}-{f}" for k, f, _ in GATED])
-def test_undeclared_capability_is_refused(kind, function, arguments, make_instance, vr, model_description):
-    if declared(model_description, kind, CAPABILITY_OF[function]):
-        pytest.skip(f"{CAPABILITY_OF[function]} is declared true (see test_declared_capability_works)")
-    fmu, log = in_state(make_instance, vr, kind, "event" if kind == "ME" else "stepComplete")
+def test_undeclared_capability_is_refused(kind, function, arguments, make_gated, gated_variant, vr):
+    md, _ = gated_variant
+    assert not declared(md, kind, CAPABILITY_OF[function])
+    fmu, log = in_state(make_gated, vr, kind, "event" if kind == "ME" else "stepComplete")
     status = raw(fmu, function, fmu.component, *arguments())
-    assert_refused(status, log, function, "not supported", "is false")
+    assert_refused(status, log, function, "not supported", GATED_REASON.get(function, "canGetAndSetFMUstate is false"))
+    if kind == "CS":
+        fmu.doStep(0.0, 0.01)   # no harm done: the variant still simulates
+        assert len(errors(log)) == 1
+
+
+def test_controller_refuses_directional_derivatives(make_controller_instance, controller_md):
+    """The shipped controller declares providesDirectionalDerivative="false"."""
+    assert not controller_md.coSimulation.providesDirectionalDerivative
+    fmu, log = make_controller_instance()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    status = raw(fmu, "fmi2GetDirectionalDerivative", fmu.component, refs([0]), 1, refs([1]), 1, doubles([1.0]),
+                 doubles([0.0]))
+    assert_refused(status, log, "fmi2GetDirectionalDerivative", "not supported", "providesDirectionalDerivative is false")
 
 
 @pytest.mark.parametrize("kind", ["ME", "CS"])
