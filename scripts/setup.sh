@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Install what the project needs on a Debian/Ubuntu machine, and nothing twice:
 #   - system packages, with apt-get, only when missing: a C compiler, SUNDIALS
-#     (static CVODE archives and headers), python3-venv, valgrind;
+#     (static CVODE archives and headers), python3-venv, valgrind, chromium;
 #   - a virtual environment .venv with the pinned packages of requirements.txt,
 #     reinstalled only when requirements.txt changes.
 set -euo pipefail
@@ -33,6 +33,14 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
     .venv/bin/python -m pip install -q --upgrade pip
     .venv/bin/python -m pip install -q -r requirements.txt
     echo "$want" > "$stamp"
+fi
+# a real browser for the FMUs' documentation page (tests/test_documentation.py: headless Chromium)
+if ! command -v chromium >/dev/null 2>&1; then
+    sudo=""
+    [ "$(id -u)" -ne 0 ] && sudo="sudo"
+    echo "[setup] installing chromium (headless, for the documentation test)"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends chromium
 fi
 # Windows: mingw-w64 (win64 DLLs, CVODE cross build), cmake, dpkg-dev, wine (tests/test_windows.py)
 bash scripts/setup-cross.sh
