@@ -121,7 +121,7 @@ def animate(result: np.ndarray, l: float, path: Path, fps: int = 20, width: int 
     cart_x, cart_y = px(q1[frames], np.zeros(len(frames)))
     tip_x, tip_y = px(q1[frames] + l * np.sin(q2[frames]), l * np.cos(q2[frames]))
     half_w, half_h, radius = 0.15 * scale, 0.075 * scale, max(4.0, 0.04 * scale)
-    rod_w = max(3, round(0.012 * scale))
+    rod_w = max(4, round(0.02 * scale))
     font = _font(max(14, width // 45))
     clip = (bbox.x0, size[1] - bbox.y1, bbox.x1, size[1] - bbox.y0)   # the axes, in Pillow's rows
 

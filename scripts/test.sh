@@ -3,7 +3,7 @@
 # against the AddressSanitizer + UBSan build and a 60 s fuzz run (scripts/test-sanitize.sh).
 # About 16 minutes on 2 cores.
 #   bash scripts/test.sh [pytest arguments]            the whole suite (what CI runs: .ci/run)
-#   bash scripts/test.sh --quick [pytest arguments]    the release suite only (about 6 minutes)
+#   bash scripts/test.sh --quick [pytest arguments]    the release suite only (about half of it)
 # Fails when any test fails or when no test ran at all (pytest exit code 5, as every non-zero
 # exit code, stops the script: set -e). The Windows tests (tests/test_windows.py) fail here, not
 # skip, when mingw-w64 or wine is missing (CARTPOLE_REQUIRE_WINDOWS=1), and so does the
