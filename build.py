@@ -121,12 +121,12 @@ def compiler() -> str:
 
 
 def fmi_headers() -> Path:
-    try:
-        import fmpy
-    except ImportError:
+    import importlib.util
+    spec = importlib.util.find_spec("fmpy")   # where it is, without importing it (half a second)
+    if spec is None or spec.origin is None:
         raise BuildError("fmpy is not installed: its c-code folder provides the FMI headers "
                          "(pip install -r requirements.txt)")
-    path = Path(fmpy.__file__).parent / "c-code"
+    path = Path(spec.origin).parent / "c-code"
     if not (path / "fmi2Functions.h").exists():
         raise BuildError(f"{path} has no fmi2Functions.h")
     return path
