@@ -34,8 +34,8 @@ fi
 rm -f build/fuzz-probe build/fuzz-probe.c
 
 .venv/bin/python build.py --sanitize
-# the release build's own checks (its binary's dependencies, byte-identical and incremental rebuilds of dist/, the
-# cross-compiled Windows DLLs under wine) do not apply to the sanitized build
+# the release build's own checks (its binary's dependencies, byte-identical and incremental rebuilds
+# of dist/, the cross-compiled Windows DLLs under wine) do not apply to the sanitized build
 CARTPOLE_DIST=dist/sanitize .venv/bin/python tools/hardening.py run-sanitized build/sanitize/reports -- \
     .venv/bin/python -m pytest -ra -p no:cacheprovider --ignore tests/test_windows.py \
     --deselect tests/test_interface.py::test_binary_needs_only_libc_and_libm \
