@@ -19,8 +19,9 @@ and ``ode_cvode_unavailable.c``, which stands in for CVODE, since SUNDIALS canno
 source: a source build refuses ``integrator = 2 (cvode)`` with a message. The binaries this
 project ships are compiled with ``ode_cvode.c`` (SUNDIALS CVODE, linked statically) in place of
 the stand-in: ``binary_sources`` makes that one substitution, for every platform. So the XML
-that is packaged is the XML of the repository, byte for byte, ``sources/`` builds as it is, and
-with the default integrator a source build computes what the binaries compute, bit for bit
+that is packaged is the XML of the repository, byte for byte (but for the generationDateAndTime
+stamped at packaging, tools/provenance.py), ``sources/`` builds as it is, and with the default
+integrator a source build computes what the binaries compute, bit for bit
 (tests/test_source_build.py).
 """
 
