@@ -289,6 +289,11 @@ def test_cs_tolerance_is_honoured(unzipdir):
     assert tight_error < 1e-9 < loose_error and loose_error > 1000 * tight_error
     assert np.array_equal(run({}, relative_tolerance=1e-6)[0], loose)
     assert np.array_equal(run(dict(rtol=1e-6), relative_tolerance=1e-12)[0], tight)
+    # integrator = 2 (CVODE) follows the same tolerance, and the importer's wins there too
+    cvode_tight, cvode_tight_error = run(dict(integrator=2))
+    cvode_loose, cvode_loose_error = run(dict(integrator=2, rtol=1e-6))
+    assert cvode_tight_error < 1e-5 and cvode_loose_error > 100 * cvode_tight_error
+    assert np.array_equal(run(dict(integrator=2, rtol=1e-6), relative_tolerance=1e-12)[0], cvode_tight)
 
 
 # ---------------------------------------------------------------------------

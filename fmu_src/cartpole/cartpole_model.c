@@ -6,6 +6,9 @@
 #include "fmu_model.h"
 #include "model_variables.h"
 
+/* model_derivatives reads the inputs as one vector */
+typedef char tau_value_references_are_consecutive[VR_tau2 == VR_tau1 + 1 ? 1 : -1];
+
 typedef struct {
     SerialChain chain;
     SerialChainData data;
@@ -58,8 +61,7 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
 
 bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log) {
     CartPoleWorkspace *w = workspace;
-    const double *r = values->real;
-    const double tau[2] = {r[VR_tau1], r[VR_tau2]};
+    const double *tau = values->real + VR_tau1;   /* (tau1, tau2): consecutive value references */
     double qdd[2];
     /* x = (q1, q2, qd1, qd2), the order of the states in the model description */
     if (!w->algorithms->forward_dynamics(&w->chain, &w->data, x, x + 2, tau, qdd)) {

@@ -109,6 +109,14 @@ static void *allocate(FmuInstance *inst, size_t count, size_t size) {
 static bool ode_rhs(void *user, double t, const double *x, double *dx);
 static bool ode_jacobian(void *user, double t, const double *x, double *J);
 
+/* the Reals at value references vr[0 .. n_states), if they follow each other, else NULL */
+static double *consecutive_block(FmuInstance *inst, const unsigned *vr) {
+    const size_t n = inst->info->n_states;
+    bool consecutive = n > 0;
+    for (size_t i = 1; i < n; i++) consecutive &= vr[i] == vr[0] + i;
+    return consecutive ? inst->values.real + vr[0] : NULL;
+}
+
 FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator allocator,
                               FmuLogSink sink, void *env, bool logging_on) {
     const FmuModelInfo *info = &fmu_model_info;
@@ -150,9 +158,8 @@ FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator
         return NULL;
     }
     memcpy(inst->name, name, name_length + 1);
-    bool consecutive = info->n_states > 0;
-    for (size_t i = 1; i < info->n_states; i++) consecutive &= info->state_vr[i] == info->state_vr[0] + i;
-    inst->state_block = consecutive ? inst->values.real + info->state_vr[0] : NULL;
+    inst->state_block = consecutive_block(inst, info->state_vr);
+    inst->derivative_block = consecutive_block(inst, info->derivative_vr);
     fmu_instance_reset(inst);
     return inst;
 }
@@ -322,23 +329,27 @@ bool fmu_state_array_refused(FmuInstance *inst, const void *array, size_t n, con
     return false;
 }
 
-bool fmu_set_continuous_states(FmuInstance *inst, const double *x, size_t n, const char *what) {
+/* log which of the states x is not finite, and refuse them */
+static bool non_finite_state(FmuInstance *inst, const double *x) {
     const FmuModelInfo *info = inst->info;
+    size_t i = 0;
+    while (isfinite(x[i])) i++;
+    fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite", info->variables[info->state_vr[i]].name,
+            x[i]);
+    return false;
+}
+
+bool fmu_set_continuous_states(FmuInstance *inst, const double *x, size_t n, const char *what) {
     if (!fmu_state_array_valid(inst, x, n, what)) return false;
-    /* all checked before any is written: a refused call changes nothing */
-    bool finite = true;
-    for (size_t i = 0; i < n; i++) finite &= isfinite(x[i]) != 0;
-    if (!finite) {
-        size_t i = 0;
-        while (isfinite(x[i])) i++;
-        fmu_log(inst, FMU_LOG_ERROR, "state %s = %g refused: states must be finite",
-                info->variables[info->state_vr[i]].name, x[i]);
-        return false;
-    }
+    /* all checked before any is written: a refused call changes nothing. x * 0 is 0 for
+     * finite x and NaN for inf or NaN, so one sum tells whether all are finite */
+    double probe = 0.0;
+    for (size_t i = 0; i < n; i++) probe += x[i] * 0.0;
+    if (probe != 0.0) return non_finite_state(inst, x);
     if (inst->state_block)
         for (size_t i = 0; i < n; i++) inst->state_block[i] = x[i];
     else
-        for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
+        for (size_t i = 0; i < n; i++) inst->values.real[inst->info->state_vr[i]] = x[i];
     inst->computed = FMU_COMPUTED_NOTHING;
     return true;
 }
@@ -359,7 +370,10 @@ bool fmu_get_derivatives(FmuInstance *inst, double *dx) {
         x = inst->ode_x;
     }
     if (!model_derivatives(inst->workspace, &inst->values, x, dx, inst)) return false;
-    for (size_t i = 0; i < n; i++) real[info->derivative_vr[i]] = dx[i];
+    if (inst->derivative_block)
+        for (size_t i = 0; i < n; i++) inst->derivative_block[i] = dx[i];
+    else
+        for (size_t i = 0; i < n; i++) real[info->derivative_vr[i]] = dx[i];
     inst->computed = FMU_COMPUTED_DERIVATIVES;
     return true;
 }

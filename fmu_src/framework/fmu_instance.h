@@ -71,8 +71,8 @@ struct FmuInstance {
     OdeCarry ode_carry;
     bool stiffness_warned;
     double *ode_x, *ode_atol;   /* one per continuous state; ode_x also serves fmu_get_derivatives */
-    double *state_block;     /* the states inside values.real when their value references are
-                              * consecutive (the hot calls then skip the index table), else NULL */
+    double *state_block;     /* the states and their derivatives inside values.real when their value */
+    double *derivative_block;/* references are consecutive (the hot calls then skip the index tables), else NULL */
     double *seed, *tangent;  /* work arrays of directional derivatives, one entry per Real */
     double last_successful_time;
 };
