@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Co-simulate the closed loop described by an SSP file (default dist/CartPoleLoop.ssp,
 built from examples/cosim/SystemStructure.ssd by examples/cosim/ssp.py) with a small
-fixed-step master on FMPy's FMU2Slave API, or with libcosim.
+fixed-step master on FMPy's FMU2Slave API, with libcosim or with Ecos.
 
     python examples/cosim.py [--ssp dist/CartPoleLoop.ssp] [--stop-time 10] [--step 0.01]
                              [--start plant.q2=3.0 ...] [--coupling gauss-seidel|jacobi]
-                             [--engine fmpy|libcosim] [--out out/cosim.csv]
+                             [--engine fmpy|libcosim|ecos] [--out out/cosim.csv]
 
 Everything about the loop comes from the SSP: which FMU is which, the connections,
 the start values (plant hanging at rest, q2 = pi) and the default step and stop time;
@@ -21,7 +21,7 @@ Coupling semantics (what the controller sees, what the plant applies):
       the hysteresis mode it chose for x_k. No delay: this is a sampled controller with a
       zero-order hold, the usual digital control loop.
 
-  jacobi (libcosim's fixed-step algorithm; --coupling jacobi mimics it): all FMUs step
+  jacobi (libcosim's and Ecos's fixed-step algorithm; --coupling jacobi mimics it): all FMUs step
       in parallel from the inputs transferred at the previous communication point, then
       the outputs read after the steps are transferred. The controller's output read
       after its step still reflects the inputs it had during the step, x_{k-1}, so the
@@ -344,6 +344,14 @@ def run_libcosim(ssp: Path | str | None = None, stop_time: float | None = None, 
     return run(ensure_ssp(ssp), stop_time, step, start_values)
 
 
+def run_ecos(ssp: Path | str | None = None, stop_time: float | None = None, step: float | None = None,
+             start_values: dict | None = None) -> np.ndarray:
+    """One run of Ecos on the same SSP (examples/cosim/ecos_runner.py)."""
+    from ecos_runner import run_ecos as run
+
+    return run(ensure_ssp(ssp), stop_time, step, start_values)
+
+
 def write_csv(result: np.ndarray, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     names = result.dtype.names
@@ -371,17 +379,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--start", action="append", default=[], metavar="NAME=VALUE",
                         help="start value override, repeatable: plant.q2=3.0")
     parser.add_argument("--coupling", choices=COUPLINGS, default="gauss-seidel")
-    parser.add_argument("--engine", choices=("fmpy", "libcosim"), default="fmpy",
-                        help="libcosim always couples Jacobi-style (see above)")
+    parser.add_argument("--engine", choices=("fmpy", "libcosim", "ecos"), default="fmpy",
+                        help="libcosim and Ecos always couple Jacobi-style (see above)")
     parser.add_argument("--out", type=Path, default=None, help="write the results as CSV")
     args = parser.parse_args(argv)
     try:
         starts = parse_start(args.start)
-        if args.engine == "libcosim":
+        if args.engine in ("libcosim", "ecos"):
             if args.coupling != "gauss-seidel":
-                parser.error("--coupling applies to the FMPy master; libcosim's fixed-step algorithm is jacobi")
-            result = run_libcosim(args.ssp, args.stop_time, args.step, starts)
-            label = "libcosim (jacobi)"
+                parser.error(f"--coupling applies to the FMPy master; {args.engine}'s fixed-step algorithm is jacobi")
+            run = run_libcosim if args.engine == "libcosim" else run_ecos
+            result = run(args.ssp, args.stop_time, args.step, starts)
+            label = f"{'libcosim' if args.engine == 'libcosim' else 'Ecos'} (jacobi)"
         else:
             result = run_fmpy(args.ssp, args.stop_time, args.step, starts, args.coupling)
             label = f"FMPy master ({args.coupling})"

@@ -43,6 +43,7 @@ NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 TYPES = ("Real", "Integer", "Boolean", "String")
 
@@ -73,6 +74,7 @@ class Component:
     connectors: dict[str, str]           # connector name -> kind (input | output | parameter ...)
     start_values: dict[str, object]      # from its parameter bindings, in file order
     feedthrough: dict[str, set[str]]     # output -> the inputs it depends on directly
+    parameter_sets: list[str] = field(default_factory=list)   # names of its parameter sets, in file order
 
 
 @dataclass
@@ -96,6 +98,7 @@ class SystemDescription:
     start_time: float = 0.0
     stop_time: float | None = None
     step_size: float | None = None       # from the OSP FixedStepAlgorithm annotation
+    oms_step_size: float | None = None   # from OMSimulator's FixedStepMaster annotation of the system
     workdir: Path | None = field(default=None, repr=False)
 
     def component_with_model(self, model_identifier: str) -> Component:
@@ -257,6 +260,17 @@ def load_ssp(path: Path | str, workdir: Path | str | None = None) -> SystemDescr
         fixed = experiment.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm", NS)
         if fixed is not None:
             description.step_size = float(fixed.get("baseStepSize"))
+    oms = system.find("ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/oms:Annotations/"
+                      "oms:SimulationInformation/oms:FixedStepMaster", NS)
+    if oms is not None:
+        try:
+            description.oms_step_size = float(oms.get("stepSize"))
+        except (TypeError, ValueError):
+            raise SspError(f"{path.name}: OMSimulator's FixedStepMaster annotation has no valid stepSize "
+                           f"({oms.get('stepSize')!r})") from None
+        if description.step_size is not None and description.oms_step_size != description.step_size:
+            raise SspError(f"{path.name}: the step of OMSimulator's annotation ({description.oms_step_size} s) "
+                           f"differs from the OSP annotation's ({description.step_size} s)")
     return description
 
 
@@ -318,6 +332,7 @@ def _component(path, element, name, source, fmu, md, archive, members) -> Compon
                 raise SspError(f"{where}: parameter binding source {ssv} is missing from the SSP")
             sets.append(ElementTree.fromstring(archive.read(ssv)))
         for parameter_set in sets:
+            component.parameter_sets.append(parameter_set.get("name"))
             for p in parameter_set.findall("ssv:Parameters/ssv:Parameter", NS):
                 pname = p.get("name")
                 if prefix and pname.startswith(prefix):
