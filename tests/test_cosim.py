@@ -1,6 +1,6 @@
 """Co-simulation of the closed loop (dist/CartPoleLoop.ssp: CartPole + CartPoleController)
-with the FMPy master of examples/cosim.py (Gauss-Seidel and Jacobi coupling) and with
-libcosim; the controller FMU on its own (refused inputs and parameters, the LQR gain,
+with the FMPy master of examples/cosim.py (Gauss-Seidel and Jacobi coupling), with
+libcosim, with Ecos and (when installed) with OMSimulator; the controller FMU on its own (refused inputs and parameters, the LQR gain,
 the force limit, the mode hysteresis, angle wrapping); and the clear errors for bad
 system descriptions."""
 
@@ -21,7 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 sys.path.insert(0, str(ROOT / "examples" / "cosim"))
 import cosim  # noqa: E402  examples/cosim.py
+import ecos_runner  # noqa: E402
 import libcosim_runner  # noqa: E402
+import omsimulator_runner  # noqa: E402
 import ssp as sspmod  # noqa: E402
 
 STEP = 0.01
@@ -52,6 +54,7 @@ def default_runs(master, ssp_path) -> dict[str, np.ndarray]:
         "fmpy-gauss-seidel": master.run(12.0, STEP, coupling="gauss-seidel"),
         "fmpy-jacobi": master.run(12.0, STEP, coupling="jacobi"),
         "libcosim": libcosim_runner.run_libcosim(ssp_path, 12.0, STEP),
+        "ecos": ecos_runner.run_ecos(ssp_path, 12.0, STEP),
     }
 
 
@@ -122,7 +125,7 @@ def assert_swings_up_and_holds(r: np.ndarray, catch_by: float, cart_limit: float
 
 # ---- the loop from rest hanging straight down -----------------------------------------------
 
-@pytest.mark.parametrize("runner", ["fmpy-gauss-seidel", "fmpy-jacobi", "libcosim"])
+@pytest.mark.parametrize("runner", ["fmpy-gauss-seidel", "fmpy-jacobi", "libcosim", "ecos"])
 def test_swings_up_from_rest_and_holds(default_runs, runner):
     r = default_runs[runner]
     # it starts from the SSP's start values: hanging straight down at rest, exactly
@@ -135,6 +138,21 @@ def test_swings_up_from_rest_and_holds(default_runs, runner):
     assert np.ptp(r["plant.q2"]) > math.pi / 2
 
 
+# What the README states for the default loop (hanging at rest, defaults, 10 ms): the catch
+# time of each coupling to +-0.05 s (the swing-up takes a whole number of 10 ms steps; the
+# window leaves room for an integrator inside the plant that differs in the last digits) and
+# the cart's excursion below 1 m.
+README_CATCH = {"fmpy-gauss-seidel": 3.73, "fmpy-jacobi": 3.80, "libcosim": 3.80, "ecos": 3.80}
+
+
+@pytest.mark.parametrize("runner", list(README_CATCH))
+def test_default_loop_as_the_readme_states(default_runs, runner):
+    r = default_runs[runner]
+    caught = cosim.catch_time(r)
+    assert caught == pytest.approx(README_CATCH[runner], abs=0.05), f"{runner}: caught at {caught} s"
+    assert np.max(np.abs(r["plant.q1"])) < 1.0, f"{runner}: max |q1| = {np.max(np.abs(r['plant.q1'])):.3f} m"
+
+
 def test_libcosim_and_fmpy_jacobi_agree(default_runs):
     """Same coupling semantics, different engines: the same trajectory to 1e-9, in every
     connector (Real and the Integer mode)."""
@@ -145,6 +163,25 @@ def test_libcosim_and_fmpy_jacobi_agree(default_runs):
         assert gap <= 1e-9, f"{name}: libcosim and the FMPy master (jacobi) differ by {gap:.3g}"
     # libcosim handles the Integer output: both modes appear and it switches once
     assert set(np.unique(a["controller.mode"])) == {0, 1}
+
+
+def test_ecos_and_libcosim_agree(default_runs):
+    """Ecos couples as libcosim does but counts time in doubles (t += h) rather than in
+    integer nanoseconds: its time grid is off by ~1e-13 s, the step sizes the FMUs get
+    differ in the last bits, and over the chaotic 12 s swing-up the plant's trajectory
+    differs by ~1e-11 (measured: 7e-12 in the states, 9e-11 in the force)."""
+    a, e = default_runs["libcosim"], default_runs["ecos"]
+    assert a.dtype == e.dtype
+    gap = np.max(np.abs(a["time"] - e["time"]))
+    assert 0.0 < gap < 1e-12, f"time grids differ by {gap:.3g}"
+    for name in ("plant.q1", "plant.q2", "plant.qd1", "plant.qd2", "plant.E", "plant.tau1"):
+        gap = np.max(np.abs(a[name] - e[name]))
+        assert gap <= 1e-9, f"{name}: Ecos and libcosim differ by {gap:.3g}"
+    # Ecos records after the transfer: the controller's outputs are already its answer to
+    # x_k, which libcosim reads one step later (and the plant applies over the next step)
+    assert np.max(np.abs(e["controller.tau1"][:-1] - a["controller.tau1"][1:])) <= 1e-9
+    assert np.max(np.abs(e["controller.tau1"][:-1] - e["plant.tau1"][1:])) == 0.0
+    assert np.array_equal(e["controller.mode"][:-1], a["controller.mode"][1:])
 
 
 def test_gauss_seidel_and_jacobi_differ_by_the_one_step_delay(default_runs):
@@ -197,6 +234,78 @@ def test_libcosim_drops_start_values_of_outputs(ssp_path):
     assert values[0] == 0.1
 
 
+def test_ecos_applies_the_parameter_sets_and_overrides(ssp_path, tmp_path):
+    """Ecos applies the SSP's sets (asked for by their one name) and the overrides written
+    into them: the plant starts at the override, the force saturates at the overridden
+    u_max, and the run is libcosim's (to the time-grid rounding, see above)."""
+    values = {"plant.q2": 3.0, "plant.qd2": 0.5, "controller.u_max": 12.0}
+    e = ecos_runner.run_ecos(ssp_path, 3.0, STEP, values)
+    assert e["plant.q2"][0] == 3.0 and e["plant.qd2"][0] == 0.5
+    assert np.max(np.abs(e["plant.tau1"])) == 12.0
+    a = libcosim_runner.run_libcosim(ssp_path, 3.0, STEP, values)
+    assert np.max(np.abs(a["plant.q2"] - e["plant.q2"])) <= 1e-9
+    # and without asking for the set by name, Ecos would start from the FMU's default q2 = 0.1
+    from ecospy import EcosSimulation
+    sim = EcosSimulation(ssp_path=str(ssp_path), step_size=STEP)
+    try:
+        assert sim.init(0.0, None)
+        assert sim.get_real("plant::q2") == 0.1
+    finally:
+        sim.free()
+
+
+def test_ecos_refuses_parameter_sets_of_different_names(ssp_path, tmp_path):
+    bad = broken(ssp_path, tmp_path, '<ssv:ParameterSet version="1.0" name="start">',
+                 '<ssv:ParameterSet version="1.0" name="other">')
+    with pytest.raises(sspmod.SspError, match=r"Ecos applies one parameter set by name, but the components' "
+                                              r"sets are named other, start"):
+        ecos_runner.run_ecos(bad, 1.0, STEP)
+
+
+# ---- OMSimulator --------------------------------------------------------------------------------
+
+def test_ssp_carries_omsimulators_annotation(ssp_path, tmp_path):
+    """What OMSimulator's SSD importer requires of the system (without it: '[NewSystem]
+    internal error' / 'Unable to add System'), in its own namespace and prefixes (it
+    matches qualified names), with the step of the OSP annotation; a different step is
+    refused."""
+    from xml.etree import ElementTree
+    import zipfile
+    with zipfile.ZipFile(ssp_path) as z:
+        text = z.read("SystemStructure.ssd").decode()
+    assert 'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"' in text
+    root = ElementTree.fromstring(text)
+    master = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/oms:Annotations/"
+                       "oms:SimulationInformation/oms:FixedStepMaster", sspmod.NS)
+    assert master is not None and float(master.get("stepSize")) == STEP
+    assert re.search(r"<ssd:Annotations>\s*<ssc:Annotation type=\"org.openmodelica\">\s*<oms:Annotations>\s*"
+                     r"<oms:SimulationInformation>\s*<oms:FixedStepMaster [^>]*stepSize=\"0.01\"", text)
+    d = sspmod.load_ssp(ssp_path)
+    try:
+        assert d.oms_step_size == d.step_size == STEP
+    finally:
+        d.close()
+    bad = broken(ssp_path, tmp_path, 'stepSize="0.01"', 'stepSize="0.02"')
+    with pytest.raises(sspmod.SspError, match=r"the step of OMSimulator's annotation \(0.02 s\) differs from the "
+                                              r"OSP annotation's \(0.01 s\)"):
+        sspmod.load_ssp(bad)
+
+
+@pytest.mark.skipif(omsimulator_runner.find_omsimulator() is None,
+                    reason="OMSimulator is not installed (set OMSIMULATOR or put OMSimulator on PATH; the omsimulator "
+                           "PyPI package downloads its binaries from OpenModelica's server when it builds)")
+def test_omsimulator_swings_up_and_holds(ssp_path, default_runs):
+    r, output = omsimulator_runner.run_omsimulator(ssp_path, 12.0)
+    assert "error" not in output.lower(), output
+    assert r["plant.q2"][0] == math.pi and r["plant.qd2"][0] == 0.0
+    assert_swings_up_and_holds(r, catch_by=10.0, cart_limit=2.0, u_max=U_MAX, what="OMSimulator")
+    # the same loop, so within a few steps of the FMPy master's catch (its master may order
+    # the transfers either way: Gauss-Seidel 3.73 s, Jacobi 3.80 s)
+    caught = cosim.catch_time(r)
+    assert 3.5 <= caught <= 4.0, f"OMSimulator caught at {caught} s; the FMPy master at " \
+                                 f"{cosim.catch_time(default_runs['fmpy-gauss-seidel'])} s"
+
+
 # ---- random cases ---------------------------------------------------------------------------
 
 def random_cases(n: int = 24, seed: int = 12345) -> list[dict]:
@@ -240,6 +349,14 @@ def test_random_case_libcosim(ssp_path, i):
     case = CASES[i]
     r = libcosim_runner.run_libcosim(ssp_path, 17.0, STEP, start_values(case))
     assert r["plant.q2"][0] == case["q2"]
+    assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=3.0, u_max=U_MAX, what=case_text(i, case))
+
+
+@pytest.mark.parametrize("i", range(len(CASES)))
+def test_random_case_ecos(ssp_path, i):
+    case = CASES[i]
+    r = ecos_runner.run_ecos(ssp_path, 17.0, STEP, start_values(case))
+    assert r["plant.q2"][0] == case["q2"] and r["plant.qd1"][0] == case["qd1"]
     assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=3.0, u_max=U_MAX, what=case_text(i, case))
 
 
@@ -403,6 +520,12 @@ def test_cosim_command_line(ssp_path, tmp_path):
     bad = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
                           "--start", "plant.q9=1"], capture_output=True, text=True)
     assert bad.returncode == 1 and "has no variable named 'q9'" in bad.stderr
+
+    ecos = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
+                           "--engine", "ecos", "--stop-time", "6", "--start", "controller.u_max=15"],
+                          capture_output=True, text=True)
+    assert ecos.returncode == 0, ecos.stderr
+    assert re.search(r"^Ecos \(jacobi\): caught upright at t = [0-9.]+ s, .*max \|tau1\| = 15\.000 N", ecos.stdout)
 
 
 def test_swingup_command_writes_plot_and_animation(tmp_path):
