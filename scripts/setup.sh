@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Install what the project needs on a Debian/Ubuntu machine, and nothing twice:
 #   - system packages, with apt-get, only when missing: a C compiler, SUNDIALS
-#     (static CVODE archives and headers), python3-venv, valgrind;
+#     (static CVODE archives and headers), python3-venv, valgrind, libtbb12 (Ecos);
 #   - a virtual environment .venv with the pinned packages of requirements.txt,
 #     reinstalled only when requirements.txt changes.
 set -euo pipefail
@@ -16,6 +16,9 @@ fi
 python3 -c 'import venv, ensurepip' >/dev/null 2>&1 || missing+=(python3-venv)
 # memory checks of the C driver and instruction counts of the benchmark
 command -v valgrind >/dev/null 2>&1 || missing+=(valgrind)
+
+# Ecos (the ecospy wheel's libecosc.so) links against oneTBB
+ls /usr/lib/*/libtbb.so.12 >/dev/null 2>&1 || missing+=(libtbb12)
 
 if [ ${#missing[@]} -gt 0 ]; then
     sudo=""
