@@ -145,6 +145,22 @@
     <ScalarVariable name="tip_y" valueReference="19" causality="output" variability="continuous" initial="calculated" description="Tip height above the pivot, l*cos(q2)">
       <Real unit="m"/>
     </ScalarVariable>
+    <!-- index 21 -->
+    <ScalarVariable name="q1_start" valueReference="20" causality="parameter" variability="fixed" description="Initial cart position (finite): q1 takes it at initialization; before initialization q1 and q1_start are one value, setting either sets both">
+      <Real unit="m" start="0"/>
+    </ScalarVariable>
+    <!-- index 22 -->
+    <ScalarVariable name="q2_start" valueReference="21" causality="parameter" variability="fixed" description="Initial pendulum angle (finite): q2 takes it at initialization; before initialization q2 and q2_start are one value, setting either sets both">
+      <Real unit="rad" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 23 -->
+    <ScalarVariable name="qd1_start" valueReference="22" causality="parameter" variability="fixed" description="Initial cart velocity (finite): qd1 takes it at initialization; before initialization qd1 and qd1_start are one value, setting either sets both">
+      <Real unit="m/s" start="0"/>
+    </ScalarVariable>
+    <!-- index 24 -->
+    <ScalarVariable name="qd2_start" valueReference="23" causality="parameter" variability="fixed" description="Initial pendulum angular velocity (finite): qd2 takes it at initialization; before initialization qd2 and qd2_start are one value, setting either sets both">
+      <Real unit="rad/s" start="0"/>
+    </ScalarVariable>
   </ModelVariables>
 
   <ModelStructure>

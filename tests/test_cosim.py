@@ -217,21 +217,72 @@ def test_libcosim_applies_the_ssp_parameter_bindings(ssp_path, tmp_path):
     assert np.array_equal(r, cosim.run_fmpy(variant, 3.0, STEP, coupling="jacobi"))
 
 
-def test_libcosim_drops_start_values_of_outputs(ssp_path):
-    """Documented limitation: libcosim applies SSP values only to parameters and inputs,
-    so it would start the plant at the FMU's default q2 = 0.1; the libcosim runner sets
-    the SSP's q2 = pi through libcosim's initial-value API instead (the tests above)."""
+def test_libcosim_applies_the_initial_state_itself(ssp_path):
+    """The SSP gives the initial state as the plant's start parameters q1_start ... qd2_start,
+    which libcosim applies on its own (it applies bindings to parameters and inputs only):
+    straight from libcosim's loader, with no help from the runner, the plant starts
+    hanging at q2 = pi, not at the FMU's default q2 = 0.1."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimObserver import CosimObserver
 
+    d = sspmod.load_ssp(ssp_path)
+    try:
+        q2 = d.components["plant"].variables["q2"].value_reference
+        assert d.components["plant"].start_values["q2_start"] == math.pi
+        assert "q2" not in d.components["plant"].start_values
+    finally:
+        d.close()
     execution = libcosim_runner.load_execution(ssp_path, STEP)
     plant = {i.name.decode(): i.index for i in execution.slave_infos()}["plant"]
     observer = CosimObserver.create_time_series(buffer_size=4)
     execution.add_observer(observer)
-    observer.start_time_series(plant, 8, CosimVariableType.REAL)  # q2
+    observer.start_time_series(plant, q2, CosimVariableType.REAL)
     assert execution.step(1)
-    values, _ = libcosim_runner._samples(observer, "Real", plant, 8, 2)
-    assert values[0] == 0.1
+    values, _ = libcosim_runner._samples(observer, "Real", plant, q2, 2)
+    assert values[0] == math.pi
+
+
+LOADERS = {
+    # each engine loads the SSP and initializes it at its most talkative log level
+    "libcosim": """
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.TRACE)
+execution = CosimExecution.from_ssp_file(SSP, step_size=10_000_000)
+assert execution.step(1)
+""",
+    "ecos": """
+from ecospy import EcosLib, EcosSimulation
+EcosLib.set_log_level("trace")
+sim = EcosSimulation(ssp_path=SSP, step_size=0.01)
+assert sim.init(0.0, "start")
+sim.step(1)
+""",
+    "fmpy": """
+import sys
+sys.path[:0] = [ROOT + "/examples", ROOT + "/examples/cosim"]
+import cosim
+with cosim.FmpyMaster(SSP) as master:
+    master.run(0.02, 0.01)
+    assert master.log.messages == [], master.log.messages
+""",
+}
+
+
+@pytest.mark.parametrize("engine", list(LOADERS))
+def test_loading_the_ssp_is_warning_free(ssp_path, engine):
+    """Everything the engines print while they load and initialize the SSP, at their most
+    detailed log level: no warning and no error (libcosim once warned 'SSP parameter set
+    plant: Non-input causality for variable plant:q1', x4, twice, for an initial state
+    bound to the outputs q1 ... qd2)."""
+    code = f"SSP = {str(ssp_path)!r}\nROOT = {str(ROOT)!r}\n" + LOADERS[engine] + "print('loaded')\n"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    output = done.stdout + done.stderr
+    assert done.returncode == 0 and "loaded" in done.stdout, output
+    complaints = [line for line in output.splitlines() if re.search(r"warn|error|non-input", line, re.IGNORECASE)]
+    assert complaints == [], "\n".join(complaints)
+    if engine != "fmpy":   # and the log level shows what it would have said: it is really talking
+        assert re.search(r"trace|debug", output), output
 
 
 def test_ecos_applies_the_parameter_sets_and_overrides(ssp_path, tmp_path):
@@ -479,7 +530,8 @@ def test_ssp_describes_the_loop(ssp_path):
             [f"plant.{n} -> controller.{n}" for n in STATE] + ["controller.tau1 -> plant.tau1",
                                                                 "controller.tau2 -> plant.tau2"])
         plant, controller = d.components["plant"], d.components["controller"]
-        assert plant.start_values["q2"] == math.pi and plant.start_values["qd2"] == 0.0
+        assert plant.start_values["q2_start"] == math.pi and plant.start_values["qd2_start"] == 0.0
+        assert plant.start_values["q1_start"] == plant.start_values["qd1_start"] == 0.0
         for name in ("m1", "m2", "l", "g", "fp", "fa"):   # defaults, the same on both sides
             assert plant.start_values[name] == controller.start_values[name] == float(plant.variables[name].start)
         assert controller.start_values["u_max"] == 20.0

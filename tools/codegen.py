@@ -162,6 +162,7 @@ def render_source(model: Model) -> str:
     state_vrs = [model.variables[d.derivative_of - 1].vr for d in states]
     nominals = [model.variables[d.derivative_of - 1].nominal for d in states]
     tolerance = next((v.vr for v in model.variables if v.name == "rtol" and v.type == "Real"), -1)
+    start_vrs = state_start_vrs(model, states)
     count = {t: sum(v.type == t for v in model.variables) for t in TYPES}
 
     def array(ctype, name, values):
@@ -180,6 +181,7 @@ def render_source(model: Model) -> str:
         array("unsigned", "state_vr", [f"{vr}u" for vr in state_vrs]),
         array("unsigned", "derivative_vr", [f"{d.vr}u" for d in states]),
         array("double", "state_nominal", [_c_double(x) for x in nominals]),
+        *([array("unsigned", "state_start_vr", [f"{vr}u" for vr in start_vrs])] if start_vrs else []),
         "static const char *const log_categories[] = {"
         + ", ".join(f'"{c}"' for c in model.log_categories) + "};",
         "",
@@ -193,9 +195,31 @@ def render_source(model: Model) -> str:
         f"    {'true' if model.model_exchange else 'false'}, {'true' if model.co_simulation else 'false'},",
         f"    {tolerance},",
         f"    {'true' if model.directional_derivatives else 'false'}, {'true' if model.fmu_state else 'false'},",
+        f"    {'state_start_vr' if start_vrs else 'NULL'},",
         "};",
         "",
     ])
+
+
+def state_start_vrs(model: Model, derivatives: list[Variable]) -> list[int]:
+    """The Real vr of the start parameter `<state>_start` of every continuous state (in
+    state order), or [] when the model has none; some but not all is an error, and so
+    is a start parameter that is not a fixed Real parameter."""
+    by_name = {v.name: v for v in model.variables}
+    states = [model.variables[d.derivative_of - 1] for d in derivatives]
+    found = [by_name.get(f"{s.name}_start") for s in states]
+    if not any(found):
+        return []
+    missing = [f"{s.name}_start" for s, p in zip(states, found) if p is None]
+    if missing:
+        raise ModelDescriptionError(f"start parameters: {', '.join(missing)} missing (every state needs one, "
+                                    "or none does)")
+    for s, p in zip(states, found):
+        if (p.type, p.causality, p.variability) != ("Real", "parameter", "fixed"):
+            raise ModelDescriptionError(f"{p.name}: a start parameter must be a fixed Real parameter")
+        if p.start != s.start:
+            raise ModelDescriptionError(f"{p.name}: start {p.start!r} differs from the start {s.start!r} of {s.name}")
+    return [p.vr for p in found]
 
 
 def generate(xml_path: Path, out_dir: Path) -> Model:

@@ -121,9 +121,17 @@ class SystemDescription:
         return component, component.variables[name]
 
     def start_value(self, qualified: str, value) -> tuple[Component, Variable, object]:
-        """Check that `value` may be a start value of `qualified`; returns it converted."""
+        """Check that `value` may be a start value of `qualified`; returns it converted,
+        with the variable it goes to: a state's start value goes to the state's start
+        parameter `<state>_start` when the FMU has one (before initialization the two are
+        one value), so that every engine applies it as a parameter, in any order with
+        the SSP's own binding of that parameter."""
         component, variable = self.variable(qualified)
         check_settable(component, variable, f"start value {qualified}")
+        alias = component.variables.get(f"{variable.name}_start")
+        if (variable.causality not in ("parameter", "input") and alias is not None
+                and alias.causality == "parameter" and alias.type == variable.type):
+            variable = alias
         return component, variable, convert(value, variable, f"start value {qualified}")
 
     def close(self) -> None:

@@ -41,6 +41,16 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
                       r[VR_rtol]);
         ok = false;
     }
+    /* the initial state (before initialization also the states themselves, see fmu_touch) */
+    const struct { const char *name; unsigned vr; } starts[] = {
+        {"q1_start", VR_q1_start}, {"q2_start", VR_q2_start}, {"qd1_start", VR_qd1_start}, {"qd2_start", VR_qd2_start}};
+    for (size_t i = 0; i < sizeof starts / sizeof starts[0]; i++) {
+        if (!isfinite(r[starts[i].vr])) {
+            fmu_log_error(log, "parameter %s = %g is invalid: the initial state must be finite", starts[i].name,
+                          r[starts[i].vr]);
+            ok = false;
+        }
+    }
     /* valid one by one, the masses and length can still overflow the inertia terms */
     const double pole_inertia = r[VR_m2] * r[VR_l] * r[VR_l];
     if (ok && !(isfinite(pole_inertia) && pole_inertia > 0.0 && isfinite(r[VR_m1] + r[VR_m2]))) {

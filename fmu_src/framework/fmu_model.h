@@ -48,6 +48,11 @@ typedef struct {
     int tolerance_vr;                   /* Real vr of the parameter `rtol`, or -1 */
     bool provides_directional_derivative;
     bool can_get_and_set_state;
+    /* Real vr of each continuous state's start parameter `<state>_start`, or NULL when
+     * the model has none: before initialization a state and its start parameter are one
+     * value (setting either sets both), so the state starts from whichever was set last
+     * and the parameter keeps the initial value afterwards */
+    const unsigned *state_start_vr;
 } FmuModelInfo;
 
 typedef struct {
