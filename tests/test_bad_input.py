@@ -13,6 +13,8 @@ import subprocess
 import sys
 import textwrap
 from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+from pathlib import Path
+from xml.etree import ElementTree
 
 import pytest
 from fmpy.fmi1 import FMICallException
@@ -320,13 +322,17 @@ TYPES = {
     "Boolean": (c_int, 0),
     "String": (c_char_p, None),
 }
-UNKNOWN = [("Real", 9999), ("Real", 20), ("Real", 2**32 - 1), ("Integer", 0), ("Integer", 9999),
+# the first Real value reference past the model's (Real vr are dense, 0 .. n - 1)
+FIRST_UNKNOWN_REAL = sum(1 for v in ElementTree.parse(Path(__file__).resolve().parents[1] / "modelDescription.xml")
+                         .getroot().iter("ScalarVariable") if v.find("Real") is not None)
+UNKNOWN = [("Real", 9999), ("Real", FIRST_UNKNOWN_REAL), ("Real", 2**32 - 1), ("Integer", 0), ("Integer", 9999),
            ("Boolean", 0), ("Boolean", 9999), ("String", 0), ("String", 9999)]
 
 
 @pytest.mark.parametrize("kind", ["ME", "CS"])
 @pytest.mark.parametrize("direction", ["Get", "Set"])
-@pytest.mark.parametrize("type_,ref", UNKNOWN, ids=[f"{t}-{r}" for t, r in UNKNOWN])
+@pytest.mark.parametrize("type_,ref", UNKNOWN, ids=[f"{t}-{'first-unknown' if (t, r) == ('Real', FIRST_UNKNOWN_REAL) else r}"
+                                                    for t, r in UNKNOWN])
 def test_unknown_value_reference(type_, ref, direction, kind, make_instance):
     fmu, log = start(make_instance, kind)
     ctype, fill = TYPES[type_]

@@ -40,8 +40,9 @@ STATES = ["q1", "q2", "qd1", "qd2"]
 DERIVATIVES = [f"der({s})" for s in STATES]
 # "Further outputs (energy E, tip position, accelerations) are welcome under clear names."
 EXTRA_OUTPUTS = {"E": "J", "tip_x": "m", "tip_y": "m"}
-# Not in SPEC.md: CVODE's relative tolerance in Co-Simulation, declared as a parameter.
-EXTRA_PARAMETERS = {"rtol": 1e-12}
+# Not in SPEC.md: CVODE's relative tolerance in Co-Simulation, declared as a parameter, and the
+# states' start parameters (the initial state for tools that apply start values to parameters only).
+EXTRA_PARAMETERS = {"rtol": 1e-12, "q1_start": 0.0, "q2_start": 0.1, "qd1_start": 0.0, "qd2_start": 0.0}
 
 # The 44 functions of FMI 2.0 (ME and CS): all of them, and nothing else, are exported.
 FMI2_FUNCTIONS = {

@@ -146,6 +146,7 @@ def render_header(model: Model) -> str:
     ]
     for v in model.variables:
         lines.append(f"#define VR_{c_name(v.name)} {v.vr}u  /* {v.type} {v.name} */")
+    lines.append(f"#define MODEL_N_REAL {sum(v.type == 'Real' for v in model.variables)}u  /* Real vr are 0 .. MODEL_N_REAL - 1 */")
     lines += ["", "#endif", ""]
     return "\n".join(lines)
 
