@@ -7,13 +7,15 @@ point, and the outputs read after the steps are transferred; the direct-feedthro
 controller therefore acts one step late (see examples/cosim.py).
 
 What libcosim (libcosimpy 0.0.6) does with the SSP's parameter bindings: it applies
-values to variables of causality parameter or input only, and drops any other with a
-warning ("SSP parameter set plant: Non-input causality for variable plant:q2"). The
-plant's initial state q1..qd2 are outputs with initial="exact", so libcosim would start
-the plant from the FMU's defaults (q2 = 0.1) instead of the SSP's q2 = pi. This runner
-therefore reads the same SSP with examples/cosim/ssp.py (which also checks it) and sets
-those start values, and any override, through libcosim's own initial-value API
-(cosim_execution_set_*_initial_value), which accepts them.
+values to variables of causality parameter or input only, and skips any other with a
+warning ("SSP parameter set start: Non-input causality for variable plant:q2"). The SSP
+therefore gives the plant's initial state as its start parameters q1_start ... qd2_start,
+which libcosim applies itself, and loads without a warning. Overrides (start_values) go
+through libcosim's own initial-value API (cosim_execution_set_*_initial_value); an
+override of a state goes to its start parameter (ssp.SystemDescription.start_value), so
+that it wins over the SSP's binding of that parameter whatever the order. Start values
+in an SSP for other variables that libcosim skips (outputs with initial="exact" and no
+start parameter) are set the same way.
 
 A time-series observer records every declared connector; step 0 is the state after
 initialization. Result rows follow examples/cosim.py: plant.<input> at row k is the
@@ -92,7 +94,7 @@ def run_libcosim(ssp: Path | str, stop_time: float | None = None, step: float | 
             raise ValueError(f"stop time {stop_time} is not a whole number of steps of {step}")
 
         # what libcosim does not apply from the SSP (start values of non-parameter, non-input
-        # variables), and every override
+        # variables; none in this project's SSP), and every override
         extra = []
         for component in description.components.values():
             for name, value in component.start_values.items():
