@@ -5,7 +5,7 @@ fixed-step master on FMPy's FMU2Slave API, with libcosim or with Ecos.
 
     python examples/cosim.py [--ssp dist/CartPoleLoop.ssp] [--stop-time 10] [--step 0.01]
                              [--start plant.q2=3.0 ...] [--coupling gauss-seidel|jacobi]
-                             [--engine fmpy|libcosim|ecos] [--out out/cosim.csv]
+                             [--engine fmpy|libcosim|ecos|omsimulator] [--out out/cosim.csv]
 
 Everything about the loop comes from the SSP: which FMU is which, the connections,
 the start values (plant hanging at rest, q2 = pi) and the default step and stop time;
@@ -352,6 +352,17 @@ def run_ecos(ssp: Path | str | None = None, stop_time: float | None = None, step
     return run(ensure_ssp(ssp), stop_time, step, start_values)
 
 
+def run_omsimulator(ssp: Path | str | None = None, stop_time: float | None = None, step: float | None = None,
+                    start_values: dict | None = None) -> np.ndarray:
+    """One run of an installed OMSimulator on the same SSP (examples/cosim/omsimulator_runner.py);
+    start values only as the SSP gives them."""
+    from omsimulator_runner import run_omsimulator as run
+
+    if start_values:
+        raise ValueError("--start is not supported with OMSimulator: it runs the SSP's own start values")
+    return run(ensure_ssp(ssp), stop_time, step)[0]
+
+
 def write_csv(result: np.ndarray, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     names = result.dtype.names
@@ -379,22 +390,23 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--start", action="append", default=[], metavar="NAME=VALUE",
                         help="start value override, repeatable: plant.q2=3.0")
     parser.add_argument("--coupling", choices=COUPLINGS, default="gauss-seidel")
-    parser.add_argument("--engine", choices=("fmpy", "libcosim", "ecos"), default="fmpy",
-                        help="libcosim and Ecos always couple Jacobi-style (see above)")
+    parser.add_argument("--engine", choices=("fmpy", "libcosim", "ecos", "omsimulator"), default="fmpy",
+                        help="libcosim and Ecos always couple Jacobi-style (see above); omsimulator needs an "
+                             "installed OMSimulator (on PATH or in $OMSIMULATOR)")
     parser.add_argument("--out", type=Path, default=None, help="write the results as CSV")
     args = parser.parse_args(argv)
     try:
         starts = parse_start(args.start)
-        if args.engine in ("libcosim", "ecos"):
+        if args.engine in ("libcosim", "ecos", "omsimulator"):
             if args.coupling != "gauss-seidel":
-                parser.error(f"--coupling applies to the FMPy master; {args.engine}'s fixed-step algorithm is jacobi")
-            run = run_libcosim if args.engine == "libcosim" else run_ecos
+                parser.error(f"--coupling applies to the FMPy master; {args.engine} has its own fixed-step algorithm")
+            run, label = {"libcosim": (run_libcosim, "libcosim (jacobi)"), "ecos": (run_ecos, "Ecos (jacobi)"),
+                          "omsimulator": (run_omsimulator, "OMSimulator")}[args.engine]
             result = run(args.ssp, args.stop_time, args.step, starts)
-            label = f"{'libcosim' if args.engine == 'libcosim' else 'Ecos'} (jacobi)"
         else:
             result = run_fmpy(args.ssp, args.stop_time, args.step, starts, args.coupling)
             label = f"FMPy master ({args.coupling})"
-    except (SspError, CoSimulationError, ValueError) as e:
+    except (SspError, CoSimulationError, ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     print(summary(result, label))

@@ -342,6 +342,15 @@ def test_ssp_carries_omsimulators_annotation(ssp_path, tmp_path):
         sspmod.load_ssp(bad)
 
 
+def test_omsimulator_missing_is_said_clearly(ssp_path):
+    import os
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
+                           "--engine", "omsimulator"], capture_output=True, text=True,
+                          env={**os.environ, "OMSIMULATOR": "/nonexistent/OMSimulator"})
+    assert done.returncode == 1
+    assert "OMSimulator not found: set OMSIMULATOR or put OMSimulator on PATH" in done.stderr
+
+
 @pytest.mark.skipif(omsimulator_runner.find_omsimulator() is None,
                     reason="OMSimulator is not installed (set OMSIMULATOR or put OMSimulator on PATH; the omsimulator "
                            "PyPI package downloads its binaries from OpenModelica's server when it builds)")
