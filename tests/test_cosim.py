@@ -356,7 +356,9 @@ def test_omsimulator_missing_is_said_clearly(ssp_path):
                            "PyPI package downloads its binaries from OpenModelica's server when it builds)")
 def test_omsimulator_swings_up_and_holds(ssp_path, default_runs):
     r, output = omsimulator_runner.run_omsimulator(ssp_path, 12.0)
-    assert "error" not in output.lower(), output
+    # warning-free here too (OMSimulator prefixes its messages with "warning:" / "error:")
+    complaints = [line for line in output.splitlines() if re.match(r"\s*(warning|error)\b", line, re.IGNORECASE)]
+    assert complaints == [], output
     assert r["plant.q2"][0] == math.pi and r["plant.qd2"][0] == 0.0
     assert_swings_up_and_holds(r, catch_by=10.0, cart_limit=2.0, u_max=U_MAX, what="OMSimulator")
     # the same loop, so within a few steps of the FMPy master's catch (its master may order
