@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Co-simulate the closed loop described by an SSP file (default dist/CartPoleLoop.ssp,
 built from examples/cosim/SystemStructure.ssd by examples/cosim/ssp.py) with a small
-fixed-step master on FMPy's FMU2Slave API, with libcosim or with Ecos.
+fixed-step master on FMPy's FMU2Slave API, with libcosim, with Ecos or with an installed OMSimulator.
 
     python examples/cosim.py [--ssp dist/CartPoleLoop.ssp] [--stop-time 10] [--step 0.01]
                              [--start plant.q2=3.0 ...] [--coupling gauss-seidel|jacobi]
