@@ -1,6 +1,6 @@
 """Co-simulation of the closed loop (dist/CartPoleLoop.ssp: CartPole + CartPoleController)
-with the FMPy master of examples/cosim.py (Gauss-Seidel and Jacobi coupling) and with
-libcosim; the controller FMU on its own (refused inputs and parameters, the LQR gain,
+with the FMPy master of examples/cosim.py (Gauss-Seidel and Jacobi coupling), with
+libcosim, with Ecos and (when installed) with OMSimulator; the controller FMU on its own (refused inputs and parameters, the LQR gain,
 the force limit, the mode hysteresis, angle wrapping); and the clear errors for bad
 system descriptions."""
 
@@ -21,7 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 sys.path.insert(0, str(ROOT / "examples" / "cosim"))
 import cosim  # noqa: E402  examples/cosim.py
+import ecos_runner  # noqa: E402
 import libcosim_runner  # noqa: E402
+import omsimulator_runner  # noqa: E402
 import ssp as sspmod  # noqa: E402
 
 STEP = 0.01
@@ -52,6 +54,7 @@ def default_runs(master, ssp_path) -> dict[str, np.ndarray]:
         "fmpy-gauss-seidel": master.run(12.0, STEP, coupling="gauss-seidel"),
         "fmpy-jacobi": master.run(12.0, STEP, coupling="jacobi"),
         "libcosim": libcosim_runner.run_libcosim(ssp_path, 12.0, STEP),
+        "ecos": ecos_runner.run_ecos(ssp_path, 12.0, STEP),
     }
 
 
@@ -122,7 +125,7 @@ def assert_swings_up_and_holds(r: np.ndarray, catch_by: float, cart_limit: float
 
 # ---- the loop from rest hanging straight down -----------------------------------------------
 
-@pytest.mark.parametrize("runner", ["fmpy-gauss-seidel", "fmpy-jacobi", "libcosim"])
+@pytest.mark.parametrize("runner", ["fmpy-gauss-seidel", "fmpy-jacobi", "libcosim", "ecos"])
 def test_swings_up_from_rest_and_holds(default_runs, runner):
     r = default_runs[runner]
     # it starts from the SSP's start values: hanging straight down at rest, exactly
@@ -135,6 +138,21 @@ def test_swings_up_from_rest_and_holds(default_runs, runner):
     assert np.ptp(r["plant.q2"]) > math.pi / 2
 
 
+# What the README states for the default loop (hanging at rest, defaults, 10 ms): the catch
+# time of each coupling to +-0.05 s (the swing-up takes a whole number of 10 ms steps; the
+# window leaves room for an integrator inside the plant that differs in the last digits) and
+# the cart's excursion below 1 m.
+README_CATCH = {"fmpy-gauss-seidel": 3.73, "fmpy-jacobi": 3.80, "libcosim": 3.80, "ecos": 3.80}
+
+
+@pytest.mark.parametrize("runner", list(README_CATCH))
+def test_default_loop_as_the_readme_states(default_runs, runner):
+    r = default_runs[runner]
+    caught = cosim.catch_time(r)
+    assert caught == pytest.approx(README_CATCH[runner], abs=0.05), f"{runner}: caught at {caught} s"
+    assert np.max(np.abs(r["plant.q1"])) < 1.0, f"{runner}: max |q1| = {np.max(np.abs(r['plant.q1'])):.3f} m"
+
+
 def test_libcosim_and_fmpy_jacobi_agree(default_runs):
     """Same coupling semantics, different engines: the same trajectory to 1e-9, in every
     connector (Real and the Integer mode)."""
@@ -145,6 +163,25 @@ def test_libcosim_and_fmpy_jacobi_agree(default_runs):
         assert gap <= 1e-9, f"{name}: libcosim and the FMPy master (jacobi) differ by {gap:.3g}"
     # libcosim handles the Integer output: both modes appear and it switches once
     assert set(np.unique(a["controller.mode"])) == {0, 1}
+
+
+def test_ecos_and_libcosim_agree(default_runs):
+    """Ecos couples as libcosim does but counts time in doubles (t += h) rather than in
+    integer nanoseconds: its time grid is off by ~1e-13 s, the step sizes the FMUs get
+    differ in the last bits, and over the chaotic 12 s swing-up the plant's trajectory
+    differs by ~1e-11 (measured: 7e-12 in the states, 9e-11 in the force)."""
+    a, e = default_runs["libcosim"], default_runs["ecos"]
+    assert a.dtype == e.dtype
+    gap = np.max(np.abs(a["time"] - e["time"]))
+    assert 0.0 < gap < 1e-12, f"time grids differ by {gap:.3g}"
+    for name in ("plant.q1", "plant.q2", "plant.qd1", "plant.qd2", "plant.E", "plant.tau1"):
+        gap = np.max(np.abs(a[name] - e[name]))
+        assert gap <= 1e-9, f"{name}: Ecos and libcosim differ by {gap:.3g}"
+    # Ecos records after the transfer: the controller's outputs are already its answer to
+    # x_k, which libcosim reads one step later (and the plant applies over the next step)
+    assert np.max(np.abs(e["controller.tau1"][:-1] - a["controller.tau1"][1:])) <= 1e-9
+    assert np.max(np.abs(e["controller.tau1"][:-1] - e["plant.tau1"][1:])) == 0.0
+    assert np.array_equal(e["controller.mode"][:-1], a["controller.mode"][1:])
 
 
 def test_gauss_seidel_and_jacobi_differ_by_the_one_step_delay(default_runs):
@@ -180,21 +217,155 @@ def test_libcosim_applies_the_ssp_parameter_bindings(ssp_path, tmp_path):
     assert np.array_equal(r, cosim.run_fmpy(variant, 3.0, STEP, coupling="jacobi"))
 
 
-def test_libcosim_drops_start_values_of_outputs(ssp_path):
-    """Documented limitation: libcosim applies SSP values only to parameters and inputs,
-    so it would start the plant at the FMU's default q2 = 0.1; the libcosim runner sets
-    the SSP's q2 = pi through libcosim's initial-value API instead (the tests above)."""
+def test_libcosim_applies_the_initial_state_itself(ssp_path):
+    """The SSP gives the initial state as the plant's start parameters q1_start ... qd2_start,
+    which libcosim applies on its own (it applies bindings to parameters and inputs only):
+    straight from libcosim's loader, with no help from the runner, the plant starts
+    hanging at q2 = pi, not at the FMU's default q2 = 0.1."""
     from libcosimpy.CosimEnums import CosimVariableType
     from libcosimpy.CosimObserver import CosimObserver
 
+    d = sspmod.load_ssp(ssp_path)
+    try:
+        q2 = d.components["plant"].variables["q2"].value_reference
+        assert d.components["plant"].start_values["q2_start"] == math.pi
+        assert "q2" not in d.components["plant"].start_values
+    finally:
+        d.close()
     execution = libcosim_runner.load_execution(ssp_path, STEP)
     plant = {i.name.decode(): i.index for i in execution.slave_infos()}["plant"]
     observer = CosimObserver.create_time_series(buffer_size=4)
     execution.add_observer(observer)
-    observer.start_time_series(plant, 8, CosimVariableType.REAL)  # q2
+    observer.start_time_series(plant, q2, CosimVariableType.REAL)
     assert execution.step(1)
-    values, _ = libcosim_runner._samples(observer, "Real", plant, 8, 2)
-    assert values[0] == 0.1
+    values, _ = libcosim_runner._samples(observer, "Real", plant, q2, 2)
+    assert values[0] == math.pi
+
+
+LOADERS = {
+    # each engine loads the SSP and initializes it at its most talkative log level
+    "libcosim": """
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+log_output_level(CosimLogLevel.TRACE)
+execution = CosimExecution.from_ssp_file(SSP, step_size=10_000_000)
+assert execution.step(1)
+""",
+    "ecos": """
+from ecospy import EcosLib, EcosSimulation
+EcosLib.set_log_level("trace")
+sim = EcosSimulation(ssp_path=SSP, step_size=0.01)
+assert sim.init(0.0, "start")
+sim.step(1)
+""",
+    "fmpy": """
+import sys
+sys.path[:0] = [ROOT + "/examples", ROOT + "/examples/cosim"]
+import cosim
+with cosim.FmpyMaster(SSP) as master:
+    master.run(0.02, 0.01)
+    assert master.log.messages == [], master.log.messages
+""",
+}
+
+
+@pytest.mark.parametrize("engine", list(LOADERS))
+def test_loading_the_ssp_is_warning_free(ssp_path, engine):
+    """Everything the engines print while they load and initialize the SSP, at their most
+    detailed log level: no warning and no error (libcosim once warned 'SSP parameter set
+    plant: Non-input causality for variable plant:q1', x4, twice, for an initial state
+    bound to the outputs q1 ... qd2)."""
+    code = f"SSP = {str(ssp_path)!r}\nROOT = {str(ROOT)!r}\n" + LOADERS[engine] + "print('loaded')\n"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    output = done.stdout + done.stderr
+    assert done.returncode == 0 and "loaded" in done.stdout, output
+    complaints = [line for line in output.splitlines() if re.search(r"warn|error|non-input", line, re.IGNORECASE)]
+    assert complaints == [], "\n".join(complaints)
+    if engine != "fmpy":   # and the log level shows what it would have said: it is really talking
+        assert re.search(r"trace|debug", output), output
+
+
+def test_ecos_applies_the_parameter_sets_and_overrides(ssp_path, tmp_path):
+    """Ecos applies the SSP's sets (asked for by their one name) and the overrides written
+    into them: the plant starts at the override, the force saturates at the overridden
+    u_max, and the run is libcosim's (to the time-grid rounding, see above)."""
+    values = {"plant.q2": 3.0, "plant.qd2": 0.5, "controller.u_max": 12.0}
+    e = ecos_runner.run_ecos(ssp_path, 3.0, STEP, values)
+    assert e["plant.q2"][0] == 3.0 and e["plant.qd2"][0] == 0.5
+    assert np.max(np.abs(e["plant.tau1"])) == 12.0
+    a = libcosim_runner.run_libcosim(ssp_path, 3.0, STEP, values)
+    assert np.max(np.abs(a["plant.q2"] - e["plant.q2"])) <= 1e-9
+    # and without asking for the set by name, Ecos would start from the FMU's default q2 = 0.1
+    from ecospy import EcosSimulation
+    sim = EcosSimulation(ssp_path=str(ssp_path), step_size=STEP)
+    try:
+        assert sim.init(0.0, None)
+        assert sim.get_real("plant::q2") == 0.1
+    finally:
+        sim.free()
+
+
+def test_ecos_refuses_parameter_sets_of_different_names(ssp_path, tmp_path):
+    bad = broken(ssp_path, tmp_path, '<ssv:ParameterSet version="1.0" name="start">',
+                 '<ssv:ParameterSet version="1.0" name="other">')
+    with pytest.raises(sspmod.SspError, match=r"Ecos applies one parameter set by name, but the components' "
+                                              r"sets are named other, start"):
+        ecos_runner.run_ecos(bad, 1.0, STEP)
+
+
+# ---- OMSimulator --------------------------------------------------------------------------------
+
+def test_ssp_carries_omsimulators_annotation(ssp_path, tmp_path):
+    """What OMSimulator's SSD importer requires of the system (without it: '[NewSystem]
+    internal error' / 'Unable to add System'), in its own namespace and prefixes (it
+    matches qualified names), with the step of the OSP annotation; a different step is
+    refused."""
+    from xml.etree import ElementTree
+    import zipfile
+    with zipfile.ZipFile(ssp_path) as z:
+        text = z.read("SystemStructure.ssd").decode()
+    assert 'xmlns:oms="https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd"' in text
+    root = ElementTree.fromstring(text)
+    master = root.find("ssd:System/ssd:Annotations/ssc:Annotation[@type='org.openmodelica']/oms:Annotations/"
+                       "oms:SimulationInformation/oms:FixedStepMaster", sspmod.NS)
+    assert master is not None and float(master.get("stepSize")) == STEP
+    assert re.search(r"<ssd:Annotations>\s*<ssc:Annotation type=\"org.openmodelica\">\s*<oms:Annotations>\s*"
+                     r"<oms:SimulationInformation>\s*<oms:FixedStepMaster [^>]*stepSize=\"0.01\"", text)
+    d = sspmod.load_ssp(ssp_path)
+    try:
+        assert d.oms_step_size == d.step_size == STEP
+    finally:
+        d.close()
+    bad = broken(ssp_path, tmp_path, 'stepSize="0.01"', 'stepSize="0.02"')
+    with pytest.raises(sspmod.SspError, match=r"the step of OMSimulator's annotation \(0.02 s\) differs from the "
+                                              r"OSP annotation's \(0.01 s\)"):
+        sspmod.load_ssp(bad)
+
+
+def test_omsimulator_missing_is_said_clearly(ssp_path):
+    import os
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
+                           "--engine", "omsimulator"], capture_output=True, text=True,
+                          env={**os.environ, "OMSIMULATOR": "/nonexistent/OMSimulator"})
+    assert done.returncode == 1
+    assert "OMSimulator not found: set OMSIMULATOR or put OMSimulator on PATH" in done.stderr
+
+
+@pytest.mark.skipif(omsimulator_runner.find_omsimulator() is None,
+                    reason="OMSimulator is not installed (set OMSIMULATOR or put OMSimulator on PATH; the omsimulator "
+                           "PyPI package downloads its binaries from OpenModelica's server when it builds)")
+def test_omsimulator_swings_up_and_holds(ssp_path, default_runs):
+    r, output = omsimulator_runner.run_omsimulator(ssp_path, 12.0)
+    # warning-free here too (OMSimulator prefixes its messages with "warning:" / "error:")
+    complaints = [line for line in output.splitlines() if re.match(r"\s*(warning|error)\b", line, re.IGNORECASE)]
+    assert complaints == [], output
+    assert r["plant.q2"][0] == math.pi and r["plant.qd2"][0] == 0.0
+    assert_swings_up_and_holds(r, catch_by=10.0, cart_limit=2.0, u_max=U_MAX, what="OMSimulator")
+    # the same loop, so within a few steps of the FMPy master's catch (its master may order
+    # the transfers either way: Gauss-Seidel 3.73 s, Jacobi 3.80 s)
+    caught = cosim.catch_time(r)
+    assert 3.5 <= caught <= 4.0, f"OMSimulator caught at {caught} s; the FMPy master at " \
+                                 f"{cosim.catch_time(default_runs['fmpy-gauss-seidel'])} s"
 
 
 # ---- random cases ---------------------------------------------------------------------------
@@ -240,6 +411,14 @@ def test_random_case_libcosim(ssp_path, i):
     case = CASES[i]
     r = libcosim_runner.run_libcosim(ssp_path, 17.0, STEP, start_values(case))
     assert r["plant.q2"][0] == case["q2"]
+    assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=3.0, u_max=U_MAX, what=case_text(i, case))
+
+
+@pytest.mark.parametrize("i", range(len(CASES)))
+def test_random_case_ecos(ssp_path, i):
+    case = CASES[i]
+    r = ecos_runner.run_ecos(ssp_path, 17.0, STEP, start_values(case))
+    assert r["plant.q2"][0] == case["q2"] and r["plant.qd1"][0] == case["qd1"]
     assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=3.0, u_max=U_MAX, what=case_text(i, case))
 
 
@@ -362,7 +541,8 @@ def test_ssp_describes_the_loop(ssp_path):
             [f"plant.{n} -> controller.{n}" for n in STATE] + ["controller.tau1 -> plant.tau1",
                                                                 "controller.tau2 -> plant.tau2"])
         plant, controller = d.components["plant"], d.components["controller"]
-        assert plant.start_values["q2"] == math.pi and plant.start_values["qd2"] == 0.0
+        assert plant.start_values["q2_start"] == math.pi and plant.start_values["qd2_start"] == 0.0
+        assert plant.start_values["q1_start"] == plant.start_values["qd1_start"] == 0.0
         for name in ("m1", "m2", "l", "g", "fp", "fa"):   # defaults, the same on both sides
             assert plant.start_values[name] == controller.start_values[name] == float(plant.variables[name].start)
         assert controller.start_values["u_max"] == 20.0
@@ -403,6 +583,12 @@ def test_cosim_command_line(ssp_path, tmp_path):
     bad = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
                           "--start", "plant.q9=1"], capture_output=True, text=True)
     assert bad.returncode == 1 and "has no variable named 'q9'" in bad.stderr
+
+    ecos = subprocess.run([sys.executable, str(ROOT / "examples" / "cosim.py"), "--ssp", str(ssp_path),
+                           "--engine", "ecos", "--stop-time", "6", "--start", "controller.u_max=15"],
+                          capture_output=True, text=True)
+    assert ecos.returncode == 0, ecos.stderr
+    assert re.search(r"^Ecos \(jacobi\): caught upright at t = [0-9.]+ s, .*max \|tau1\| = 15\.000 N", ecos.stdout)
 
 
 def test_swingup_command_writes_plot_and_animation(tmp_path):

@@ -44,9 +44,11 @@ STATES = ["q1", "q2", "qd1", "qd2"]
 DERIVATIVES = [f"der({s})" for s in STATES]
 # "Further outputs (energy E, tip position, accelerations) are welcome under clear names."
 EXTRA_OUTPUTS = {"E": "J", "tip_x": "m", "tip_y": "m"}
-# The Co-Simulation integrator's relative tolerance, and its choice (SPEC.md: an Enumeration
-# `integrator`, 1 = explicit, the default, 2 = cvode).
-EXTRA_PARAMETERS = {"rtol": 1e-12, "integrator": 1}
+# Beside SPEC.md's: the states' start parameters (the initial state for tools that apply start values
+# to parameters only); SPEC.md's Co-Simulation integrator choice (an Enumeration `integrator`,
+# 1 = explicit, the default, 2 = cvode) and its relative tolerance `rtol`.
+EXTRA_PARAMETERS = {"rtol": 1e-12, "integrator": 1, "q1_start": 0.0, "q2_start": 0.1, "qd1_start": 0.0,
+                    "qd2_start": 0.0}
 
 # The 44 functions of FMI 2.0 (ME and CS): all of them, and nothing else, are exported.
 FMI2_FUNCTIONS = {
