@@ -70,7 +70,7 @@
       <Real unit="kg" start="1.0"/>
     </ScalarVariable>
     <!-- index 2 -->
-    <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass (finite, &gt; 0)">
+    <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass (finite, &gt;= 0; m2 + m_rod &gt; 0)">
       <Real unit="kg" start="0.5"/>
     </ScalarVariable>
     <!-- index 3 -->
@@ -144,6 +144,10 @@
     <!-- index 20 -->
     <ScalarVariable name="tip_y" valueReference="19" causality="output" variability="continuous" initial="calculated" description="Tip height above the pivot, l*cos(q2)">
       <Real unit="m"/>
+    </ScalarVariable>
+    <!-- index 21 -->
+    <ScalarVariable name="m_rod" valueReference="20" causality="parameter" variability="fixed" description="Mass of the rod, uniform from the hinge to the tip (finite, &gt;= 0; m2 + m_rod &gt; 0)">
+      <Real unit="kg" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
 

@@ -157,7 +157,7 @@ static const Variant variants[] = {
 #define N_VARIANTS ((int)(sizeof variants / sizeof variants[0]))
 
 static void context_init(Context *ctx) {
-    const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01};   /* SPEC's defaults */
+    const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.0};   /* SPEC's defaults */
     ctx->parameters = (CfParameters){p.m1, p.m2, p.l, p.g, p.fp, p.fa};
     if (cartpole_build_chain(&p, &ctx->chain) != &cartpole_algorithms) {
         fprintf(stderr, "bench: the cart-pole chain does not have the cart-pole's shape\n");

@@ -1,14 +1,16 @@
-"""Independent numpy reference of the cart-pole physics in /work/shared/SPEC.md.
+"""Independent numpy reference of the cart-pole physics of the contract (docs/model.md).
 
-Written from the closed-form equations of the contract only (never from the C code):
+Written from the closed-form equations of the contract only (never from the C code).
+With the pendulum's mass mp = m2 + m_rod, its first moment s = (m2 + m_rod/2) l and its
+inertia about the hinge J = (m2 + m_rod/3) l^2 (m_rod = 0: the seed's massless rod):
 
     M(q) qdd + C(q, qd) + f(qd) = tau
 
-    M = [[m1 + m2,        m2 l cos q2],
-         [m2 l cos q2,    m2 l^2     ]]
-    C = [-m2 l sin q2 qd2^2,  -m2 g l sin q2]
+    M = [[m1 + mp,      s cos q2],
+         [s cos q2,     J       ]]
+    C = [-s sin q2 qd2^2,  -s g sin q2]
     f = [fp qd1,  fa qd2]
-    E = 1/2 (m1+m2) qd1^2 + m2 l cos q2 qd1 qd2 + 1/2 m2 l^2 qd2^2 + m2 g l cos q2
+    E = 1/2 (m1+mp) qd1^2 + s cos q2 qd1 qd2 + 1/2 J qd2^2 + s g cos q2
 
 Conventions: q2 = 0 is upright, q2 = +-pi hanging down; the state vector of the
 ODE is x = [q1, q2, qd1, qd2], as in the FMU.
@@ -35,37 +37,53 @@ class Params:
     g: float = 9.81
     fp: float = 0.1
     fa: float = 0.01
+    m_rod: float = 0.0
+
+    @property
+    def mp(self) -> float:
+        """The pendulum's mass, tip and rod."""
+        return self.m2 + self.m_rod
+
+    @property
+    def s(self) -> float:
+        """Its first moment about the hinge."""
+        return (self.m2 + self.m_rod / 2) * self.l
+
+    @property
+    def J(self) -> float:
+        """Its moment of inertia about the hinge."""
+        return (self.m2 + self.m_rod / 3) * self.l ** 2
 
     def as_dict(self) -> dict[str, float]:
         return asdict(self)
 
     def as_array(self) -> np.ndarray:
-        """In the order m1 m2 l g fp fa (the order of the C shim)."""
-        return np.array([self.m1, self.m2, self.l, self.g, self.fp, self.fa], dtype=float)
+        """In the order m1 m2 l g fp fa m_rod (the order of the C shim)."""
+        return np.array([self.m1, self.m2, self.l, self.g, self.fp, self.fa, self.m_rod], dtype=float)
 
 
-PARAMETER_NAMES = ("m1", "m2", "l", "g", "fp", "fa")
+PARAMETER_NAMES = ("m1", "m2", "l", "g", "fp", "fa", "m_rod")
 
 
 def _p(p) -> Params:
     if isinstance(p, Params):
         return p
-    return Params(**{k: float(p[k]) for k in PARAMETER_NAMES})
+    return Params(**{k: float(p[k]) for k in PARAMETER_NAMES if k in p})
 
 
 def mass_matrix(p, q) -> np.ndarray:
     p = _p(p)
     c2 = np.cos(q[1])
-    return np.array([[p.m1 + p.m2, p.m2 * p.l * c2],
-                     [p.m2 * p.l * c2, p.m2 * p.l ** 2]])
+    return np.array([[p.m1 + p.mp, p.s * c2],
+                     [p.s * c2, p.J]])
 
 
 def coriolis_gravity(p, q, qd) -> np.ndarray:
     """C(q, qd): centrifugal plus gravity, without friction."""
     p = _p(p)
     s2 = np.sin(q[1])
-    return np.array([-p.m2 * p.l * s2 * qd[1] ** 2,
-                     -p.m2 * p.g * p.l * s2])
+    return np.array([-p.s * s2 * qd[1] ** 2,
+                     -p.s * p.g * s2])
 
 
 def friction(p, qd) -> np.ndarray:
@@ -87,7 +105,9 @@ def forward_dynamics(p, q, qd, tau) -> np.ndarray:
     p = _p(p)
     M = mass_matrix(p, q)
     r = np.asarray(tau, dtype=float) - bias(p, q, qd)
-    det = p.m2 * p.l ** 2 * (p.m1 + p.m2 * np.sin(q[1]) ** 2)  # SPEC: det M
+    # det M = m2 l^2 (m1 + m2 sin^2 q2) without a rod; in general (m1 + mp) J - s^2 cos^2 q2, written
+    # as a sum of non-negative terms: m1 J + mp J - s^2 + s^2 sin^2 q2, mp J - s^2 = m_rod l^2 (m2/3 + m_rod/12)
+    det = (p.m1 * p.J + p.m_rod * p.l ** 2 * (p.m2 / 3 + p.m_rod / 12) + p.s ** 2 * np.sin(q[1]) ** 2)
     return np.array([(M[1, 1] * r[0] - M[0, 1] * r[1]) / det,
                      (M[0, 0] * r[1] - M[1, 0] * r[0]) / det])
 
@@ -95,16 +115,16 @@ def forward_dynamics(p, q, qd, tau) -> np.ndarray:
 def energy(p, q, qd) -> float:
     p = _p(p)
     c2 = np.cos(q[1])
-    return (0.5 * (p.m1 + p.m2) * qd[0] ** 2 + p.m2 * p.l * c2 * qd[0] * qd[1]
-            + 0.5 * p.m2 * p.l ** 2 * qd[1] ** 2 + p.m2 * p.g * p.l * c2)
+    return (0.5 * (p.m1 + p.mp) * qd[0] ** 2 + p.s * c2 * qd[0] * qd[1]
+            + 0.5 * p.J * qd[1] ** 2 + p.s * p.g * c2)
 
 
 def energy_terms(p, q, qd) -> np.ndarray:
     """The four terms whose sum is E (to scale a relative error)."""
     p = _p(p)
     c2 = np.cos(q[1])
-    return np.array([0.5 * (p.m1 + p.m2) * qd[0] ** 2, p.m2 * p.l * c2 * qd[0] * qd[1],
-                     0.5 * p.m2 * p.l ** 2 * qd[1] ** 2, p.m2 * p.g * p.l * c2])
+    return np.array([0.5 * (p.m1 + p.mp) * qd[0] ** 2, p.s * c2 * qd[0] * qd[1],
+                     0.5 * p.J * qd[1] ** 2, p.s * p.g * c2])
 
 
 def tip(p, q) -> tuple[float, float]:
@@ -129,15 +149,17 @@ def small_oscillation_omega(p) -> float:
     """Angular frequency of small frictionless oscillations about the hanging position.
 
     With q2 = pi + phi, sin q2 ~ -phi, cos q2 ~ -1, the linearized equations are
-        (m1+m2) qdd1 - m2 l phidd = 0
-        -m2 l qdd1 + m2 l^2 phidd + m2 g l phi = 0
-    The first gives qdd1 = m2 l phidd / (m1+m2); substituted in the second:
-        m2 l^2 (1 - m2/(m1+m2)) phidd + m2 g l phi = 0
-        => omega^2 = g (m1+m2) / (m1 l)
-    (the other mode is the free translation, omega = 0).
+        (m1+mp) qdd1 - s phidd = 0
+        -s qdd1 + J phidd + s g phi = 0
+    The first gives qdd1 = s phidd / (m1+mp); substituted in the second:
+        (J - s^2/(m1+mp)) phidd + s g phi = 0
+        => omega^2 = s g (m1+mp) / (J (m1+mp) - s^2)
+    which is g (m1+m2) / (m1 l) without a rod (the other mode is the free translation, omega = 0).
     """
     p = _p(p)
-    return float(np.sqrt(p.g * (p.m1 + p.m2) / (p.m1 * p.l)))
+    if p.m_rod == 0:
+        return float(np.sqrt(p.g * (p.m1 + p.m2) / (p.m1 * p.l)))
+    return float(np.sqrt(p.s * p.g * (p.m1 + p.mp) / (p.J * (p.m1 + p.mp) - p.s ** 2)))
 
 
 # ---------------------------------------------------------------------------

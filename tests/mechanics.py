@@ -54,8 +54,12 @@ class Mechanics:
         if hasattr(p, "as_array"):
             return p.as_array()
         if isinstance(p, dict):
-            return np.array([p[k] for k in ("m1", "m2", "l", "g", "fp", "fa")], dtype=np.float64)
-        return _f64(p, 6)
+            return np.array([p[k] for k in ("m1", "m2", "l", "g", "fp", "fa")] + [p.get("m_rod", 0.0)],
+                            dtype=np.float64)
+        a = _f64(p)
+        if a.size == 6:
+            a = np.append(a, 0.0)   # m1 m2 l g fp fa without a rod
+        return _f64(a, 7)
 
     def cartpole_inverse_dynamics(self, p, q, qd, qdd) -> np.ndarray:
         tau = np.zeros(2)
@@ -63,9 +67,14 @@ class Mechanics:
         return tau
 
     def cartpole_has_compiled_shape(self, p) -> bool:
-        """Whether these parameters' chain runs cartpole_algorithms (the code compiled for
-        the cart-pole's shape) rather than sc_any_shape."""
+        """Whether these parameters' chain runs code compiled for one of the cart-pole's shapes
+        (cartpole_algorithms or cartpole_rod_algorithms) rather than sc_any_shape."""
         return bool(self.lib.shim_cartpole_has_compiled_shape(self._params(p)))
+
+    def cartpole_compiled_shape(self, p) -> str | None:
+        """Which compiled set these parameters' chain runs: "point_mass" (cartpole_algorithms),
+        "rod" (cartpole_rod_algorithms) or None (sc_any_shape)."""
+        return {1: "point_mass", 2: "rod", 0: None}[self.lib.shim_cartpole_has_compiled_shape(self._params(p))]
 
     def cartpole_forward_dynamics(self, p, q, qd, tau, any_shape: bool = False) -> ForwardResult:
         """The FMU's forward dynamics and energy, or with any_shape those of sc_any_shape."""

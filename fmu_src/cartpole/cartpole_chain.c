@@ -6,8 +6,8 @@
 
 enum { AXIS_X = 0, AXIS_Y = 1, AXIS_Z = 2 };
 
-/* What sc_add_joint derives for the chain below whenever l != 0: a prismatic joint
- * along y behind a fixed rotation, then an aligned revolute joint about z at the
+/* What sc_add_joint derives for the chain below whenever l != 0 and m_rod = 0: a prismatic
+ * joint along y behind a fixed rotation, then an aligned revolute joint about z at the
  * cart's origin, both links point masses, the pole's at its tip. */
 static const ScShape cartpole_shape = {
     .n = 2,
@@ -21,16 +21,44 @@ static const ScShape cartpole_shape = {
     .still = {true, true},
 };
 
+/* The same with a rod that has mass (m_rod > 0): the pole has rotational inertia about
+ * its centre of mass, which is no longer at the tip. */
+static const ScShape cartpole_rod_shape = {
+    .n = 2,
+    .type = {SC_PRISMATIC, SC_REVOLUTE},
+    .axis = {AXIS_Y, AXIS_Z},
+    .ortho = {{AXIS_Z, AXIS_X}, {AXIS_X, AXIS_Y}},
+    .point_mass = {true, false},
+    .com_at_origin = {true, false},
+    .aligned = {false, true},
+    .at_origin = {false, true},
+    .still = {true, true},
+};
+
 SC_DEFINE_ALGORITHMS(cartpole, cartpole_shape);
+SC_DEFINE_ALGORITHMS(cartpole_rod, cartpole_rod_shape);
 
 const ScAlgorithms *cartpole_build_chain(const CartPoleParameters *p, SerialChain *chain) {
     /* 0R1: rotation about x0 by +90 degrees, so the rail y1 is z0 and x1 = x0 is up */
     static const double R01[3][3] = {{1, 0, 0}, {0, 0, -1}, {0, 1, 0}};
     const double gravity[3] = {-p->g, 0.0, 0.0};
-    const double tip[3] = {p->l, 0.0, 0.0};
+
+    /* The pole as one rigid body: the tip mass m2 at [l, 0, 0] and the uniform rod from the
+     * hinge to the tip (centre at l/2, m_rod l^2/12 about it, in y2 and z2; none about its
+     * own axis x2). Mass mp = m2 + m_rod; centre of mass c = l - (m_rod l/2)/mp along x2;
+     * inertia about c by the parallel-axis theorem,
+     *   m2 (l - c)^2 + m_rod (l^2/12 + (c - l/2)^2) = m_rod l^2 (1/12 + m2/(4 mp)),
+     * written so that m_rod = 0 gives exactly c = l and no inertia: the point-mass chain,
+     * bit for bit. */
+    const double mp = p->m2 + p->m_rod;
+    const double com[3] = {p->l - 0.5 * p->l * p->m_rod / mp, 0.0, 0.0};
+    const double I_com = p->m_rod * p->l * p->l * (1.0 / 12.0 + 0.25 * p->m2 / mp);
+    const double inertia[3][3] = {{0.0, 0.0, 0.0}, {0.0, I_com, 0.0}, {0.0, 0.0, I_com}};
 
     sc_init(chain, gravity);
     sc_add_joint(chain, SC_PRISMATIC, AXIS_Y, &R01[0][0], NULL, p->m1, NULL, NULL, p->fp);
-    sc_add_joint(chain, SC_REVOLUTE, AXIS_Z, NULL, NULL, p->m2, tip, NULL, p->fa);
-    return sc_same_shape(&chain->shape, &cartpole_shape) ? &cartpole_algorithms : &sc_any_shape;
+    sc_add_joint(chain, SC_REVOLUTE, AXIS_Z, NULL, NULL, mp, com, &inertia[0][0], p->fa);
+    if (sc_same_shape(&chain->shape, &cartpole_shape)) return &cartpole_algorithms;
+    if (sc_same_shape(&chain->shape, &cartpole_rod_shape)) return &cartpole_rod_algorithms;
+    return &sc_any_shape;
 }

@@ -28,7 +28,8 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     const double *r = values->real;
     /* each check runs, so that every invalid parameter is reported */
     bool ok = check(log, "m1", r[VR_m1], 0.0, true, "the cart mass");
-    ok &= check(log, "m2", r[VR_m2], 0.0, true, "the tip mass");
+    ok &= check(log, "m2", r[VR_m2], 0.0, false, "the tip mass");
+    ok &= check(log, "m_rod", r[VR_m_rod], 0.0, false, "the rod mass");
     ok &= check(log, "l", r[VR_l], 0.0, true, "the rod length");
     ok &= check(log, "fp", r[VR_fp], 0.0, false, "the rail friction");
     ok &= check(log, "fa", r[VR_fa], 0.0, false, "the hinge friction");
@@ -41,17 +42,29 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
                       r[VR_rtol]);
         ok = false;
     }
-    /* valid one by one, the masses and length can still overflow the inertia terms */
-    const double pole_inertia = r[VR_m2] * r[VR_l] * r[VR_l];
-    if (ok && !(isfinite(pole_inertia) && pole_inertia > 0.0 && isfinite(r[VR_m1] + r[VR_m2]))) {
-        fmu_log_error(log, "parameters m1 = %g, m2 = %g, l = %g are out of range: m2*l^2 = %g and m1 + m2 = %g "
-                           "must be finite and > 0",
-                      r[VR_m1], r[VR_m2], r[VR_l], pole_inertia, r[VR_m1] + r[VR_m2]);
+    /* each mass may be zero, not both: the pendulum needs inertia about the hinge */
+    if (ok && !(r[VR_m2] + r[VR_m_rod] > 0.0)) {
+        fmu_log_error(log, "parameters m2 = %g and m_rod = %g are invalid: the pendulum has no mass, "
+                           "m2 + m_rod must be > 0 (one of the tip mass and the rod mass may be zero)",
+                      r[VR_m2], r[VR_m_rod]);
+        ok = false;
+    }
+    /* valid one by one, the masses and length can still overflow the inertia terms:
+     * J = (m2 + m_rod/3) l^2 about the hinge, the rod's m_rod l^2 and the total mass */
+    const double mp = r[VR_m2] + r[VR_m_rod];
+    const double pole_inertia = (r[VR_m2] + r[VR_m_rod] / 3.0) * r[VR_l] * r[VR_l];
+    const double rod_inertia = r[VR_m_rod] * r[VR_l] * r[VR_l];
+    if (ok && !(isfinite(pole_inertia) && pole_inertia > 0.0 && isfinite(rod_inertia) && isfinite(mp) &&
+                isfinite(r[VR_m1] + mp))) {
+        fmu_log_error(log, "parameters m1 = %g, m2 = %g, m_rod = %g, l = %g are out of range: "
+                           "(m2 + m_rod/3)*l^2 = %g, m_rod*l^2 = %g and m1 + m2 + m_rod = %g must be finite "
+                           "and the first > 0",
+                      r[VR_m1], r[VR_m2], r[VR_m_rod], r[VR_l], pole_inertia, rod_inertia, r[VR_m1] + mp);
         ok = false;
     }
     if (!ok) return false;
 
-    const CartPoleParameters p = {r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa]};
+    const CartPoleParameters p = {r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa], r[VR_m_rod]};
     w->algorithms = cartpole_build_chain(&p, &w->chain);
     return true;
 }

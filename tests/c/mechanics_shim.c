@@ -5,16 +5,19 @@
 
 #define EXPORT __attribute__((visibility("default")))
 
-/* params: m1 m2 l g fp fa */
+/* params: m1 m2 l g fp fa m_rod */
 static const ScAlgorithms *cartpole(const double *params, SerialChain *chain) {
-    const CartPoleParameters p = {params[0], params[1], params[2], params[3], params[4], params[5]};
+    const CartPoleParameters p = {params[0], params[1], params[2], params[3], params[4], params[5], params[6]};
     return cartpole_build_chain(&p, chain);
 }
 
-/* 1 when the chain of these parameters runs the version compiled for the cart-pole's shape */
+/* 1 when the chain of these parameters runs the version compiled for the cart-pole's shape
+ * with a point-mass pole (cartpole_algorithms), 2 for the one with a rod that has mass
+ * (cartpole_rod_algorithms), 0 for sc_any_shape */
 EXPORT int shim_cartpole_has_compiled_shape(const double *params) {
     SerialChain chain;
-    return cartpole(params, &chain) == &cartpole_algorithms;
+    const ScAlgorithms *algorithms = cartpole(params, &chain);
+    return algorithms == &cartpole_algorithms ? 1 : algorithms == &cartpole_rod_algorithms ? 2 : 0;
 }
 
 EXPORT void shim_cartpole_inverse_dynamics(const double *params, const double *q, const double *qd,
