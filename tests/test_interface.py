@@ -25,6 +25,7 @@ GEN_HEADER = ROOT / "build" / "CartPole" / "gen" / "model_variables.h"
 SPEC_VARIABLES = {
     "m1": ("parameter", {"fixed", "tunable"}, "kg", 1.0),
     "m2": ("parameter", {"fixed", "tunable"}, "kg", 0.5),
+    "m_rod": ("parameter", {"fixed", "tunable"}, "kg", 0.0),
     "l": ("parameter", {"fixed", "tunable"}, "m", 0.5),
     "g": ("parameter", {"fixed", "tunable"}, "m/s2", 9.81),
     "fp": ("parameter", {"fixed", "tunable"}, "N.s/m", 0.1),

@@ -16,13 +16,27 @@ double wrap_angle(double angle) {
 
 static double clamp(double x, double limit) { return x > limit ? limit : x < -limit ? -limit : x; }
 
+/* The pendulum (tip mass and rod) as the law sees it: mass mp = m2 + m_rod, first moment
+ * s = (m2 + m_rod/2) l and inertia J = (m2 + m_rod/3) l^2 about the hinge, s g its
+ * potential energy upright, above the pivot. Written so that m_rod = 0 gives the
+ * point-mass numbers m2, m2 l, m2 l^2, m2 g l bit for bit. */
+static double pendulum_mass(const ControlSettings *s) { return s->m2 + s->m_rod; }
+static double first_moment(const ControlSettings *s) { return (s->m2 + 0.5 * s->m_rod) * s->l; }
+static double hinge_inertia(const ControlSettings *s) { return (s->m2 + s->m_rod / 3.0) * s->l * s->l; }
+static double upright_energy(const ControlSettings *s) { return (s->m2 + 0.5 * s->m_rod) * s->g * s->l; }
+/* J / s: the length of the simple pendulum that swings as this one does */
+static double equivalent_length(const ControlSettings *s) {
+    return s->l * ((s->m2 + s->m_rod / 3.0) / (s->m2 + 0.5 * s->m_rod));
+}
+
 bool control_law_init(ControlLaw *law, const ControlSettings *s) {
     law->s = *s;
-    /* linearization about upright: M0 qdd = (tau1 - fp qd1, m2 g l q2 - fa qd2) */
-    const double a = s->m1 + s->m2, b = s->m2 * s->l, d = s->m2 * s->l * s->l;
-    const double det = a * d - b * b;                      /* = m1 m2 l^2 > 0 */
+    /* linearization about upright: M0 qdd = (tau1 - fp qd1, s g q2 - fa qd2),
+     * M0 = [[m1 + mp, s], [s, J]] */
+    const double a = s->m1 + pendulum_mass(s), b = first_moment(s), d = hinge_inertia(s);
+    const double det = a * d - b * b;                      /* >= m1 J > 0 */
     const double Mi[2][2] = {{d / det, -b / det}, {-b / det, a / det}};
-    const double stiffness = s->m2 * s->g * s->l;
+    const double stiffness = upright_energy(s);
     const double A[16] = {
         0, 0, 1, 0,
         0, 0, 0, 1,
@@ -46,8 +60,8 @@ double control_law_force(const ControlLaw *law, ControlMode mode, const double x
     const ControlSettings *s = &law->s;
     const double q1 = x[0], theta = wrap_angle(x[1]), qd1 = x[2], qd2 = x[3];
     const double c = cos(theta), sn = sin(theta);
-    const double upright = s->m2 * s->g * s->l;
-    const double energy = 0.5 * s->m2 * s->l * s->l * qd2 * qd2 + upright * (c - 1.0);
+    const double upright = upright_energy(s), J = hinge_inertia(s), moment = first_moment(s);
+    const double energy = 0.5 * J * qd2 * qd2 + upright * (c - 1.0);
     *energy_error = energy;
 
     if (mode == MODE_BALANCE) {
@@ -62,8 +76,10 @@ double control_law_force(const ControlLaw *law, ControlMode mode, const double x
                        : s->k_energy * (energy - s->energy_margin * upright) * (direction > 0 ? 1.0 : -1.0);
     accel = clamp(accel, s->a_swing) - s->k_cart * q1 - s->d_cart * qd1;
 
-    /* the force that gives the cart this acceleration (closed-form inverse dynamics) */
-    const double qdd2 = (s->g * sn - c * accel) / s->l - s->fa * qd2 / (s->m2 * s->l * s->l);
-    const double u = (s->m1 + s->m2) * accel + s->m2 * s->l * c * qdd2 - s->m2 * s->l * sn * qd2 * qd2 + s->fp * qd1;
+    /* the force that gives the cart this acceleration (closed-form inverse dynamics, tau2 = 0):
+     * J qdd2 = s (g sin q2 - cos q2 accel) - fa qd2, then the cart's row of M qdd + C + f = tau */
+    const double qdd2 = (s->g * sn - c * accel) / equivalent_length(s) - s->fa * qd2 / J;
+    const double u = (s->m1 + pendulum_mass(s)) * accel + moment * c * qdd2 - moment * sn * qd2 * qd2 +
+                     s->fp * qd1;
     return clamp(u, s->u_max);
 }

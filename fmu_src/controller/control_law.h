@@ -17,11 +17,12 @@ typedef enum { MODE_SWING_UP = 0, MODE_BALANCE = 1 } ControlMode;
 
 typedef struct {
     double m1, m2, l, g, fp, fa;          /* the plant, as the controller believes it */
+    double m_rod;                         /* its rod's mass (uniform, hinge to tip) */
     double u_max;                         /* actuator limit [N] */
     double k_energy;                      /* swing-up gain [m/s2/J] */
     double a_swing;                       /* largest swing-up pivot acceleration [m/s2] */
     double k_cart, d_cart;                /* cart spring [1/s2] and damper [1/s] during swing-up */
-    double energy_margin;                 /* target energy above upright, in units of m2*g*l */
+    double energy_margin;                 /* target energy above upright, in units of (m2 + m_rod/2)*g*l */
     double kick;                          /* pivot acceleration that starts a pendulum at rest [m/s2] */
     double theta_catch, theta_release;    /* balance is entered below, left above [rad] */
     double Q[4], r;                       /* LQR weights on (q1, q2, qd1, qd2) and on tau1 */
@@ -42,7 +43,8 @@ bool control_law_init(ControlLaw *law, const ControlSettings *settings);
 ControlMode control_law_mode(const ControlLaw *law, ControlMode previous, const double x[4]);
 
 /* The cart force in that mode, within +-u_max; *energy_error is the pendulum energy
- * minus the upright rest energy [J]. */
+ * minus the upright rest energy [J]: 1/2 J qd2^2 + s g (cos q2 - 1), with the pendulum's
+ * inertia about the hinge J = (m2 + m_rod/3) l^2 and first moment s = (m2 + m_rod/2) l. */
 double control_law_force(const ControlLaw *law, ControlMode mode, const double x[4], double *energy_error);
 
 #endif

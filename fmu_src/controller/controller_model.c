@@ -34,7 +34,8 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     ControllerWorkspace *w = workspace;
     const double *r = values->real;
     bool ok = at_least(log, "m1", r[VR_m1], 0.0, true);
-    ok &= at_least(log, "m2", r[VR_m2], 0.0, true);
+    ok &= at_least(log, "m2", r[VR_m2], 0.0, false);
+    ok &= at_least(log, "m_rod", r[VR_m_rod], 0.0, false);
     ok &= at_least(log, "l", r[VR_l], 0.0, true);
     ok &= at_least(log, "fp", r[VR_fp], 0.0, false);
     ok &= at_least(log, "fa", r[VR_fa], 0.0, false);
@@ -60,10 +61,17 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
                       r[VR_theta_release], r[VR_theta_catch]);
         ok = false;
     }
+    /* each mass may be zero, not both: the pendulum needs inertia about the hinge */
+    if (ok && !(r[VR_m2] + r[VR_m_rod] > 0.0)) {
+        fmu_log_error(log, "parameters m2 = %g and m_rod = %g are invalid: the pendulum has no mass, "
+                           "m2 + m_rod must be > 0 (one of the tip mass and the rod mass may be zero)",
+                      r[VR_m2], r[VR_m_rod]);
+        ok = false;
+    }
     if (!ok) return false;
 
     const ControlSettings s = {
-        r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa],
+        r[VR_m1], r[VR_m2], r[VR_l], r[VR_g], r[VR_fp], r[VR_fa], r[VR_m_rod],
         r[VR_u_max], r[VR_k_energy], r[VR_a_swing], r[VR_k_cart], r[VR_d_cart],
         r[VR_energy_margin], r[VR_kick], r[VR_theta_catch], r[VR_theta_release],
         {r[VR_Q_q1], r[VR_Q_q2], r[VR_Q_qd1], r[VR_Q_qd2]}, r[VR_R_tau1],

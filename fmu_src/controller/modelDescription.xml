@@ -59,7 +59,7 @@
       <Real unit="kg" start="1.0"/>
     </ScalarVariable>
     <!-- index 2 -->
-    <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass the controller is designed for (finite, &gt; 0)">
+    <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass the controller is designed for (finite, &gt;= 0; m2 + m_rod &gt; 0)">
       <Real unit="kg" start="0.5"/>
     </ScalarVariable>
     <!-- index 3 -->
@@ -99,7 +99,7 @@
       <Real unit="1/s" start="1.5"/>
     </ScalarVariable>
     <!-- index 12 -->
-    <ScalarVariable name="energy_margin" valueReference="11" causality="parameter" variability="fixed" description="Swing-up energy target above the upright rest level, in units of m2*g*l">
+    <ScalarVariable name="energy_margin" valueReference="11" causality="parameter" variability="fixed" description="Swing-up energy target above the upright rest level, in units of (m2 + m_rod/2)*g*l">
       <Real unit="1" start="0.05"/>
     </ScalarVariable>
     <!-- index 13 -->
@@ -181,6 +181,10 @@
     <!-- index 32 -->
     <ScalarVariable name="mode" valueReference="0" causality="output" variability="discrete" initial="calculated" description="Active mode: 0 = swing-up, 1 = balance">
       <Integer/>
+    </ScalarVariable>
+    <!-- index 33 -->
+    <ScalarVariable name="m_rod" valueReference="31" causality="parameter" variability="fixed" description="Rod mass the controller is designed for, uniform from the hinge to the tip (finite, &gt;= 0; m2 + m_rod &gt; 0)">
+      <Real unit="kg" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
 
