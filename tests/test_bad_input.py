@@ -3,7 +3,8 @@ value references, NULL pointers, refused step sizes and experiments, CVODE
 failures and overflowing states. Each is refused with fmi2Error (never a crash,
 never fmi2Discard, never a silent NaN) and a log message that names the culprit.
 
-SPEC.md: masses and length finite and > 0, friction finite and >= 0, g finite."""
+docs/model.md: m1 and l finite and > 0, m2 and m_rod finite and >= 0 with m2 + m_rod > 0 (tests/test_rod.py),
+friction finite and >= 0, g finite."""
 
 from __future__ import annotations
 
@@ -24,7 +25,7 @@ NAN, INF = math.nan, math.inf
 STATES = ["q1", "q2", "qd1", "qd2"]
 DERIVATIVES = [f"der({s})" for s in STATES]
 ALL_REALS = ["m1", "m2", "l", "g", "fp", "fa", "rtol"] + STATES + DERIVATIVES + ["tau1", "tau2", "E", "tip_x",
-                                                                               "tip_y"]
+                                                                               "tip_y", "m_rod"]
 
 from fmi2_raw import SIGNATURES, doubles, errors, raw, refs  # noqa: E402,F401
 
@@ -70,12 +71,12 @@ def all_finite(fmu, vr):
 
 # ---- parameters: the matrix ----
 
-POSITIVE = [NAN, INF, -INF, 0.0, -0.0, -1.0, -1e300]      # masses and length: finite and > 0
-NON_NEGATIVE = [NAN, INF, -INF, -1.0, -1e-300]             # friction: finite and >= 0
+POSITIVE = [NAN, INF, -INF, 0.0, -0.0, -1.0, -1e300]      # cart mass and length: finite and > 0
+NON_NEGATIVE = [NAN, INF, -INF, -1.0, -1e-300]             # tip and rod mass, friction: finite and >= 0
 FINITE = [NAN, INF, -INF]                                   # gravity: finite
 TOLERANCE = [NAN, INF, -INF, 0.0, -1e-6, 1.0, 2.0]          # rtol: in (0, 1)
-INVALID = ([(p, v) for p in ("m1", "m2", "l") for v in POSITIVE]
-           + [(p, v) for p in ("fp", "fa") for v in NON_NEGATIVE]
+INVALID = ([(p, v) for p in ("m1", "l") for v in POSITIVE]
+           + [(p, v) for p in ("m2", "m_rod", "fp", "fa") for v in NON_NEGATIVE]
            + [("g", v) for v in FINITE]
            + [("rtol", v) for v in TOLERANCE])
 
@@ -320,7 +321,7 @@ TYPES = {
     "Boolean": (c_int, 0),
     "String": (c_char_p, None),
 }
-UNKNOWN = [("Real", 9999), ("Real", 20), ("Real", 2**32 - 1), ("Integer", 0), ("Integer", 9999),
+UNKNOWN = [("Real", 9999), ("Real", 21), ("Real", 2**32 - 1), ("Integer", 0), ("Integer", 9999),
            ("Boolean", 0), ("Boolean", 9999), ("String", 0), ("String", 9999)]
 
 

@@ -49,12 +49,12 @@ def random_points(seed: int, n: int = N_POINTS):
 
 
 def cartpole_id_scale(p, q, qd, qdd) -> np.ndarray:
-    """Per row, the sum of |terms| of M qdd + C + f (SPEC's closed form)."""
+    """Per row, the sum of |terms| of M qdd + C + f (the closed form, with the rod's mp, s, J)."""
     c2, s2 = abs(np.cos(q[1])), abs(np.sin(q[1]))
     return np.array([
-        (p.m1 + p.m2) * abs(qdd[0]) + p.m2 * p.l * c2 * abs(qdd[1]) + p.m2 * p.l * s2 * qd[1] ** 2
+        (p.m1 + p.mp) * abs(qdd[0]) + p.s * c2 * abs(qdd[1]) + p.s * s2 * qd[1] ** 2
         + p.fp * abs(qd[0]),
-        p.m2 * p.l * c2 * abs(qdd[0]) + p.m2 * p.l ** 2 * abs(qdd[1]) + p.m2 * p.g * p.l * s2
+        p.s * c2 * abs(qdd[0]) + p.J * abs(qdd[1]) + p.s * abs(p.g) * s2
         + p.fa * abs(qd[1]),
     ])
 

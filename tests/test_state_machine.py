@@ -190,7 +190,7 @@ def test_refused_calls_leave_the_instance_usable(make_instance, vr):
 # ---- setting variables after initialization ----
 
 @pytest.mark.parametrize("kind,state", [("CS", "stepComplete"), ("ME", "event"), ("ME", "continuous")])
-@pytest.mark.parametrize("name", ["m1", "m2", "l", "g", "fp", "fa", "rtol"])
+@pytest.mark.parametrize("name", ["m1", "m2", "l", "g", "fp", "fa", "rtol", "m_rod"])
 def test_fixed_parameter_cannot_be_set_after_initialization(kind, state, name, make_instance, vr):
     fmu, log = in_state(make_instance, vr, kind, state)
     status = raw(fmu, "fmi2SetReal", fmu.component, refs([vr[name]]), 1, doubles([2.0]))

@@ -1233,7 +1233,7 @@ static void bad_parameters(void) {
         double value;
     } cases[] = {
         {VR_m1, "m1", 0.0},      {VR_m1, "m1", -1.0},      {VR_m1, "m1", NAN},    {VR_m1, "m1", INFINITY},
-        {VR_m2, "m2", 0.0},      {VR_m2, "m2", -0.5},      {VR_m2, "m2", NAN},    {VR_l, "l", 0.0},
+        {VR_m_rod, "m_rod", -1.0}, {VR_m2, "m2", -0.5},    {VR_m2, "m2", NAN},    {VR_l, "l", 0.0},
         {VR_l, "l", -0.5},       {VR_l, "l", -INFINITY},   {VR_g, "g", NAN},      {VR_g, "g", INFINITY},
         {VR_fp, "fp", -0.1},     {VR_fp, "fp", NAN},       {VR_fa, "fa", -1e-9},  {VR_fa, "fa", INFINITY},
         {VR_rtol, "rtol", 0.0},  {VR_rtol, "rtol", 1.0},   {VR_rtol, "rtol", -1}, {VR_rtol, "rtol", NAN},
