@@ -320,7 +320,9 @@ def test_value_references_are_checked(make3, vr3, make_controller3, controller_m
     fmu, log = make3("CS")
     to_step_mode(fmu)
     out = f64(0.0, 0.0)
-    for refs, fragment in (((999,), "unknown value reference 999"), ((vr3["q1"], 21), "unknown value reference 21")):
+    beyond = max(vr3.values()) + 1   # past every variable, `time` included
+    for refs, fragment in (((999,), "unknown value reference 999"),
+                           ((vr3["q1"], beyond), f"unknown value reference {beyond}")):
         log.clear()
         assert status_of(fmu.fmi3GetFloat64, fmu.component, vrs(*refs), len(refs), out, len(refs)) == FMI3_ERROR
         assert fragment in log.text()

@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import re
 from ctypes import POINTER, c_double
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -183,9 +184,24 @@ def test_fmi3_derivatives_and_outputs_with_rod_match_closed_form(make3, vr3):
 
 # ---- Gymnasium's CartPole-v1 as the reference -------------------------------------------------
 
+def real_gymnasium_cartpole():
+    """Gymnasium's cartpole module, the installed package's (examples/gymnasium.py has its name,
+    and test_cosim puts examples/ first on sys.path)."""
+    import importlib
+    import sys
+    cached = sys.modules.get("gymnasium")
+    if cached is not None and not hasattr(cached, "__path__"):   # the example script, not the package
+        del sys.modules["gymnasium"]
+    saved = list(sys.path)
+    sys.path[:] = [p for p in sys.path if not (Path(p or ".").resolve() / "gymnasium.py").exists()]
+    try:
+        return importlib.import_module("gymnasium.envs.classic_control.cartpole")
+    finally:
+        sys.path[:] = saved
+
+
 def gymnasium_env():
-    from gymnasium.envs.classic_control.cartpole import CartPoleEnv
-    env = CartPoleEnv()
+    env = real_gymnasium_cartpole().CartPoleEnv()
     env.reset(seed=0)
     return env
 
