@@ -2,8 +2,9 @@
  *
  *   derivatives   ns per call of the closed form of SPEC.md (closed_form.c), of the bare
  *                 Newton-Euler forward dynamics, compiled for the cart-pole's shape as the FMU
- *                 uses it (cartpole_forward_dynamics) and for any shape (sc_forward_dynamics),
- *                 and of the FMI path
+ *                 uses it (cartpole_forward_dynamics), for its shape with a rod that has mass
+ *                 (cartpole_rod_forward_dynamics, m_rod = 0.1 kg: the pole has rotational
+ *                 inertia) and for any shape (sc_forward_dynamics), and of the FMI path
  *                 (fmi2SetContinuousStates of a fresh state, then fmi2GetDerivatives);
  *                 each call's result feeds the next state (semi-implicit Euler, 1 ms), so
  *                 the calls form one serial dependency chain, as in an ODE solver
@@ -15,7 +16,8 @@
  *
  *   bench [--json] [--repeats N]   everything, as a table or as JSON
  *   bench --calls VARIANT N        only N chained calls of one variant (closed_form,
- *                                  newton_euler, fmi2), for callgrind's --toggle-collect
+ *                                  newton_euler, newton_euler_rod, fmi2), for callgrind's
+ *                                  --toggle-collect
  *
  * Every figure comes from the same run, and the variants of one measurement are
  * interleaved repeat by repeat, so their ratios hold on a noisy machine. */
@@ -114,6 +116,7 @@ static double median(double *v, int n) {
 typedef struct {
     CfParameters parameters;
     SerialChain chain;
+    SerialChain rod_chain;          /* the same with m_rod = 0.1 kg */
     SerialChainData data;
     fmi2Component me;
 } Context;
@@ -128,6 +131,11 @@ static void eval_closed_form(Context *ctx, const double x[N_STATES], double qdd[
 static void eval_newton_euler(Context *ctx, const double x[N_STATES], double qdd[2]) {
     static const double tau[2] = {0.0, 0.0};
     if (!cartpole_algorithms.forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
+}
+
+static void eval_newton_euler_rod(Context *ctx, const double x[N_STATES], double qdd[2]) {
+    static const double tau[2] = {0.0, 0.0};
+    if (!cartpole_rod_algorithms.forward_dynamics(&ctx->rod_chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
 }
 
 static void eval_newton_euler_any_shape(Context *ctx, const double x[N_STATES], double qdd[2]) {
@@ -151,16 +159,22 @@ typedef struct {
 static const Variant variants[] = {
     {"closed_form", eval_closed_form},
     {"newton_euler", eval_newton_euler},
+    {"newton_euler_rod", eval_newton_euler_rod},
     {"newton_euler_any_shape", eval_newton_euler_any_shape},
     {"fmi2", eval_fmi2},
 };
 #define N_VARIANTS ((int)(sizeof variants / sizeof variants[0]))
 
 static void context_init(Context *ctx) {
-    const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.0};   /* SPEC's defaults */
+    const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.0};   /* the defaults of docs/model.md */
     ctx->parameters = (CfParameters){p.m1, p.m2, p.l, p.g, p.fp, p.fa};
     if (cartpole_build_chain(&p, &ctx->chain) != &cartpole_algorithms) {
         fprintf(stderr, "bench: the cart-pole chain does not have the cart-pole's shape\n");
+        exit(2);
+    }
+    const CartPoleParameters rod = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.1};   /* the defaults and a 0.1 kg rod */
+    if (cartpole_build_chain(&rod, &ctx->rod_chain) != &cartpole_rod_algorithms) {
+        fprintf(stderr, "bench: the cart-pole chain with a rod does not have the cart-pole's rod shape\n");
         exit(2);
     }
     ctx->me = new_instance(fmi2ModelExchange);
@@ -307,7 +321,7 @@ int main(int argc, char **argv) {
             fprintf(stderr, "bench: unknown variant %s\n", argv[a + 1]);
             return 1;
         } else {
-            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|newton_euler_any_shape|fmi2 N\n");
+            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|newton_euler_rod|newton_euler_any_shape|fmi2 N\n");
             return 1;
         }
     }

@@ -49,6 +49,7 @@ PEERS = [("Pinocchio: bias + CRBA + Cholesky", 3100), ("MuJoCo `mj_forward`", 95
 VARIANTS = {                     # bench --calls VARIANT: the functions callgrind counts
     "closed_form": ["cf_forward_dynamics"],
     "newton_euler": ["cartpole_forward_dynamics"],
+    "newton_euler_rod": ["cartpole_rod_forward_dynamics"],
     "newton_euler_any_shape": ["sc_forward_dynamics"],
     "fmi2": ["fmi2SetContinuousStates", "fmi2GetDerivatives"],
 }
@@ -377,8 +378,10 @@ def markdown(r: dict) -> str:
     base_i = cg.get("closed_form", {}).get("instructions_per_call")
     lines += ["| derivative evaluation (chained calls) | ns/call | instructions/call | of them sin/cos | "
               "× closed form (instructions) |", "|---|---:|---:|---:|---:|"]
-    labels = {"closed_form": "closed form of SPEC.md (`bench/closed_form.c`)",
+    labels = {"closed_form": "closed form of docs/model.md (`bench/closed_form.c`)",
               "newton_euler": "Newton–Euler for the cart-pole's shape (`cartpole_forward_dynamics`, the FMU's)",
+              "newton_euler_rod": "the same with a rod of 0.1 kg (`cartpole_rod_forward_dynamics`, the FMU's when "
+                                  "`m_rod > 0`)",
               "newton_euler_any_shape": "Newton–Euler for any shape (`sc_forward_dynamics`)",
               "fmi2": "FMI: `fmi2SetContinuousStates` + `fmi2GetDerivatives`"}
     for key, label in labels.items():

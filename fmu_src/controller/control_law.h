@@ -1,4 +1,4 @@
-/* Swing-up and balance of the cart-pole (SPEC.md conventions: q2 = 0 upright).
+/* Swing-up and balance of the cart-pole (docs/model.md conventions: q2 = 0 upright).
  *
  * Swing-up pumps the pendulum's energy toward slightly above the upright level
  * (Astrom-Furuta: pivot acceleration k*(E - E_target)*sign(qd2*cos q2), saturated),
