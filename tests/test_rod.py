@@ -566,3 +566,32 @@ def test_gymnasium_loop_jacobi_engines_agree(loop_runs):
     a, b = loop_runs["libcosim"], loop_runs["fmpy-jacobi"]
     for name in ("plant.q1", "plant.q2", "plant.qd1", "plant.qd2", "plant.tau1", "controller.mode"):
         assert np.max(np.abs(a[name].astype(float) - b[name].astype(float))) <= 1e-9, name
+
+
+# ---- examples/gymnasium.py ---------------------------------------------------------------------
+
+def test_gymnasium_example_shows_agreement_and_accuracy(fmu_path, tmp_path):
+    """The example's own numbers: from Gymnasium's states, one 20 ms step of the FMU is within
+    1e-9 of the tight reference while Gymnasium's Euler step is off by > 1e-5, and the two differ
+    by Gymnasium's error (to the FMU's); it writes the plot."""
+    import importlib.util
+    import sys
+    path = Path(__file__).resolve().parents[1] / "examples" / "gymnasium.py"
+    saved = list(sys.path)
+    real_gymnasium_cartpole()   # the package, in sys.modules before the example imports it
+    spec = importlib.util.spec_from_file_location("gymnasium_example", path)
+    example = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(example)
+        r = example.run(fmu_path, episodes=2, seed=3)
+        example.main(["--fmu", str(fmu_path), "--episodes", "1", "--out", str(tmp_path)])
+    finally:
+        sys.path[:] = saved
+    local = r["local"]   # per step: |Gymnasium - ref|, |FMU - ref|, |Gymnasium - FMU|
+    assert len(local) >= 10
+    assert local[:, 1].max() < 1e-9 and local[:, 0].min() > 1e-5
+    assert np.all(np.abs(local[:, 2] - local[:, 0]) <= local[:, 1] + 1e-15)   # triangle inequality
+    for run in r["runs"]:
+        assert np.array_equal(run["gym"][0], run["cs"][0])   # the same start
+        assert np.max(np.abs(run["cs"] - run["ref"])) < 1e-8
+    assert (tmp_path / "gymnasium.png").stat().st_size > 10_000

@@ -403,7 +403,7 @@ def test_interleaved_instances_equal_single_runs(make_instance, vr):
 
     assert np.max(np.abs(alone[("ME", "A")] - alone[("ME", "B")])) > 0.1
     for which, sv in (("A", P_A), ("B", P_B)):
-        p = cf.Params(**{k: sv[k] for k in cf.PARAMETER_NAMES})
+        p = cf.Params(**{k: sv[k] for k in cf.PARAMETER_NAMES if k in sv})
         x0 = [sv.get(k, 0.0) for k in STATES]
         np.testing.assert_allclose(alone[("ME", which)], rk4_closed_form(p, x0, 1e-3, n_me), rtol=0, atol=1e-10)
         # and the CS runs are the same motion (RK4 at 1 ms is accurate to ~1e-10 here)

@@ -37,7 +37,7 @@
 #endif
 
 #define N_STATES 4
-#define N_REAL (VR_tip_y + 1)
+#define N_REAL (VR_m_rod + 1)   /* the last Real */
 #define PI 3.14159265358979323846
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
