@@ -562,6 +562,32 @@ def test_gymnasium_cart_pole_swung_up_and_held_within_its_track(loop_runs, runne
     assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=2.4, u_max=10.0, what=runner)
 
 
+def gymnasium_random_starts(n: int = 8, seed: int = 5) -> list[dict]:
+    rng = np.random.default_rng(seed)
+    return [dict(q2=rng.uniform(-np.pi, np.pi), qd1=rng.uniform(-0.5, 0.5), qd2=rng.uniform(-2, 2)) for _ in range(n)]
+
+
+@pytest.mark.parametrize("engine", ["fmpy-gauss-seidel", "libcosim"])
+def test_gymnasium_cart_pole_from_random_states(fmu_path, controller_fmu_path, engine):
+    """Not only from rest: from 8 random angles and rates, caught within 15 s, |q1| <= 2.4 m."""
+    import sys
+    root = Path(__file__).resolve().parents[1]
+    sys.path.insert(0, str(root / "examples"))
+    sys.path.insert(0, str(root / "examples" / "cosim"))
+    import cosim
+    import libcosim_runner
+    import ssp as sspmod
+    from test_cosim import assert_swings_up_and_holds
+    ssp = sspmod.build_ssp(root / "dist")
+    with cosim.FmpyMaster(ssp) as master:
+        for i, start in enumerate(gymnasium_random_starts()):
+            values = {**gymnasium_loop_values(), **{f"plant.{k}": v for k, v in start.items()}}
+            r = (master.run(17.0, 0.01, values) if engine == "fmpy-gauss-seidel"
+                 else libcosim_runner.run_libcosim(ssp, 17.0, 0.01, values))
+            assert r["plant.q2"][0] == start["q2"]
+            assert_swings_up_and_holds(r, catch_by=15.0, cart_limit=2.4, u_max=10.0, what=f"start {i}: {start}")
+
+
 def test_gymnasium_loop_jacobi_engines_agree(loop_runs):
     a, b = loop_runs["libcosim"], loop_runs["fmpy-jacobi"]
     for name in ("plant.q1", "plant.q2", "plant.qd1", "plant.qd2", "plant.tau1", "controller.mode"):
