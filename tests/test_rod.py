@@ -376,6 +376,24 @@ def test_directional_derivatives_with_rod_match_complex_step_of_the_closed_form(
     assert worst < 1e-9
 
 
+def test_fmi3_directional_and_adjoint_derivatives_with_rod(make3, vr3):
+    """FMI 3.0: the forward tangents and the adjoint give the same Jacobian (exactly), and it is the
+    complex-step Jacobian of the closed form with the rod (1e-9 of the entry scale)."""
+    from test_fmi3 import jacobians
+    fmu, log = make3("ME", name="rod-jacobian")
+    for p, z in rod_jacobian_points(seed=30, n=40):
+        fmu.reset()
+        fmu.setFloat64([vr3[name] for name in cf.PARAMETER_NAMES], list(p.as_array()))
+        to_continuous_time(fmu)
+        set_states(fmu, z[:4])
+        fmu.setFloat64([vr3["tau1"], vr3["tau2"]], list(z[4:]))
+        forward, adjoint = jacobians(fmu, vr3)
+        assert np.array_equal(forward, adjoint)
+        f = np.concatenate([derivatives(fmu), fmu.getFloat64([vr3["E"], vr3["tip_x"], vr3["tip_y"]])])
+        assert_jacobian_close(forward, complex_step_jacobian(p, z), f, z, 1e-9, f"FMI 3.0, p={p}, z={z}")
+    assert not log.errors(), log.text()
+
+
 # ---- bad values ---------------------------------------------------------------------------------
 
 BAD_ROD = [math.nan, math.inf, -math.inf, -1.0, -1e-300]
