@@ -82,7 +82,7 @@
       <Real unit="kg" start="1.0"/>
     </ScalarVariable>
     <!-- index 2 -->
-    <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass (finite, &gt; 0)">
+    <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass (finite, &gt;= 0; m2 + m_rod &gt; 0)">
       <Real unit="kg" start="0.5"/>
     </ScalarVariable>
     <!-- index 3 -->
@@ -176,6 +176,10 @@
     <!-- index 25 -->
     <ScalarVariable name="integrator" valueReference="0" causality="parameter" variability="fixed" description="Co-Simulation integrator: 1 = explicit (Dormand-Prince 5(4), default), 2 = cvode (CVODE BDF, for stiff parameter sets)">
       <Enumeration declaredType="Integrator" start="1"/>
+    </ScalarVariable>
+    <!-- index 26 -->
+    <ScalarVariable name="m_rod" valueReference="24" causality="parameter" variability="fixed" description="Mass of the rod, uniform from the hinge to the tip (finite, &gt;= 0; m2 + m_rod &gt; 0)">
+      <Real unit="kg" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
 
