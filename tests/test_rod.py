@@ -325,8 +325,8 @@ ROD = dict(m1=1.0, m2=0.2, m_rod=0.4, l=0.8, g=9.81, fp=0.0, fa=0.0)
 @pytest.mark.parametrize("params", [ROD, GYM], ids=["tip_and_rod", "gymnasium"])
 def test_energy_conserved_with_rod(unzipdir, fmi_type, params):
     """Frictionless, unforced, from q2 = 0.1 (it falls and swings over 10 s): relative drift
-    < 1e-8 (ME with FMPy's CVode at rtol 1e-12, CS with its default tolerance), as
-    test_simulation's point-mass runs; the E output is the closed-form energy of the states."""
+    < 1e-8 with ME (FMPy's CVode at rtol 1e-12), < 1e-9 in CS (the FMU's explicit integrator at
+    its default tolerance); the E output is the closed-form energy of the states."""
     from fmpy import simulate_fmu
     p = cf.Params(**params)
     extra = dict(relative_tolerance=1e-12) if fmi_type == "ModelExchange" else {}
@@ -337,7 +337,7 @@ def test_energy_conserved_with_rod(unzipdir, fmi_type, params):
     scale = np.array([np.abs(cf.energy_terms(p, xi[:2], xi[2:])).sum() for xi in x])
     assert np.all(np.abs(r["E"] - E) <= 1e-12 * scale)
     E0 = cf.energy(p, [0.0, 0.1], [0.0, 0.0])
-    assert np.max(np.abs(r["E"] - E0)) / abs(E0) < 1e-8
+    assert np.max(np.abs(r["E"] - E0)) / abs(E0) < (1e-8 if fmi_type == "ModelExchange" else 1e-9)
     assert np.max(np.abs(x[:, 1])) > np.pi   # it did swing through hanging
 
 
