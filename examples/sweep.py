@@ -39,7 +39,7 @@ import math
 import os
 import sys
 import time
-from ctypes import byref
+from ctypes import byref, c_double, c_uint
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -168,15 +168,23 @@ class Simulator:
         n = round(settings.stop_time / settings.step)
         if n < 1 or abs(n * settings.step - settings.stop_time) > 1e-9 * settings.stop_time:
             raise ValueError(f"stop time {settings.stop_time} is not a whole number of steps {settings.step}")
+        from fmpy.fmi2 import fmi2True
+
         plant.start(values, settings.stop_time)
-        state_vr = [plant.vr[k] for k in STATES]
+        # the loop runs 1000 times per simulated 10 s, so it calls FMPy's checked ctypes functions
+        # directly on arrays made once: the plant's states go to the controller as they are read
+        # and its force to the plant, without a Python list in between (what fmu.getReal would build)
+        p = plant.fmu
+        x = (c_double * len(STATES))()
+        state_vr = (c_uint * len(STATES))(*(plant.vr[k] for k in STATES))
+        force, plant_tau = (c_double * 1)(), (c_uint * 1)(plant.vr["tau1"])
         if closed:
             controller = self.controller
             controller.start({k: values[k] for k in PARAMETERS}, settings.stop_time)
-            inputs_vr = [controller.vr[k] for k in STATES]
-            tau_vr = [controller.vr["tau1"]]
-        plant_tau = [plant.vr["tau1"]]
-        x = plant.fmu.getReal(state_vr)
+            c = controller.fmu
+            inputs_vr = (c_uint * len(STATES))(*(controller.vr[k] for k in STATES))
+            tau_vr = (c_uint * 1)(controller.vr["tau1"])
+        p.fmi2GetReal(p.component, state_vr, len(STATES), x)
         last_outside = None   # the last communication point (index) at which the pendulum was not upright
         for k in range(n):
             t = k * settings.step
@@ -185,12 +193,14 @@ class Simulator:
                 last_outside = k
             if closed:
                 # Gauss-Seidel: the controller is direct feedthrough, its force acts over [t, t + h]
-                controller.fmu.setReal(inputs_vr, x)
-                plant.fmu.setReal(plant_tau, controller.fmu.getReal(tau_vr))
-            plant.fmu.doStep(t, settings.step)
+                c.fmi2SetReal(c.component, inputs_vr, len(STATES), x)
+                c.fmi2GetReal(c.component, tau_vr, 1, force)
+                p.fmi2SetReal(p.component, plant_tau, 1, force)
+            p.fmi2DoStep(p.component, t, settings.step, fmi2True)
             if closed:
-                controller.fmu.doStep(t, settings.step)
-            x = plant.fmu.getReal(state_vr)
+                c.fmi2DoStep(c.component, t, settings.step, fmi2True)
+            p.fmi2GetReal(p.component, state_vr, len(STATES), x)
+        x = list(x)
         upright = abs(wrap(x[1])) < CATCH_ANGLE and abs(x[3]) < CATCH_RATE
         row.update(final_q1=x[0], final_q2=x[1], final_qd1=x[2], final_qd2=x[3],
                    final_E=plant.fmu.getReal([plant.vr["E"]])[0])
