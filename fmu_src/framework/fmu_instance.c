@@ -159,7 +159,6 @@ FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator
     }
     memcpy(inst->name, name, name_length + 1);
     inst->state_block = consecutive_block(inst, info->state_vr);
-    inst->derivative_block = consecutive_block(inst, info->derivative_vr);
     fmu_instance_reset(inst);
     return inst;
 }
@@ -342,8 +341,7 @@ bool fmu_state_array_refused(FmuInstance *inst, const void *array, size_t n, con
     return false;
 }
 
-/* log which of the states x is not finite, and refuse them */
-static bool non_finite_state(FmuInstance *inst, const double *x) {
+bool fmu_refuse_non_finite_state(FmuInstance *inst, const double *x) {
     const FmuModelInfo *info = inst->info;
     size_t i = 0;
     while (isfinite(x[i])) i++;
@@ -352,19 +350,9 @@ static bool non_finite_state(FmuInstance *inst, const double *x) {
     return false;
 }
 
-bool fmu_set_continuous_states(FmuInstance *inst, const double *x, size_t n, const char *what) {
-    if (!fmu_state_array_valid(inst, x, n, what)) return false;
-    /* all checked before any is written: a refused call changes nothing. x * 0 is 0 for
-     * finite x and NaN for inf or NaN, so one sum tells whether all are finite */
-    double probe = 0.0;
-    for (size_t i = 0; i < n; i++) probe += x[i] * 0.0;
-    if (probe != 0.0) return non_finite_state(inst, x);
-    if (inst->state_block)
-        for (size_t i = 0; i < n; i++) inst->state_block[i] = x[i];
-    else
-        for (size_t i = 0; i < n; i++) inst->values.real[inst->info->state_vr[i]] = x[i];
+void fmu_store_states(FmuInstance *inst, const double *x) {
+    for (size_t i = 0; i < inst->info->n_states; i++) inst->values.real[inst->info->state_vr[i]] = x[i];
     inst->computed = FMU_COMPUTED_NOTHING;
-    return true;
 }
 
 bool fmu_get_derivatives(FmuInstance *inst, double *dx) {
@@ -376,19 +364,14 @@ bool fmu_get_derivatives(FmuInstance *inst, double *dx) {
         return true;
     }
     if (inst->parameters_dirty && !apply_parameters(inst)) return false;
-    /* straight from the model, as the integrators ask, then kept for fmi2GetReal */
+    /* straight from the model into dx, as the integrators ask. Not kept in the value table: an
+     * integrator sets new states next, and a read of der(...) computes them there (fmu_update) */
     const double *x = inst->state_block;
     if (!x) {
         for (size_t i = 0; i < n; i++) inst->ode_x[i] = real[info->state_vr[i]];
         x = inst->ode_x;
     }
-    if (!model_derivatives(inst->workspace, &inst->values, x, dx, inst)) return false;
-    if (inst->derivative_block)
-        for (size_t i = 0; i < n; i++) inst->derivative_block[i] = dx[i];
-    else
-        for (size_t i = 0; i < n; i++) real[info->derivative_vr[i]] = dx[i];
-    inst->computed = FMU_COMPUTED_DERIVATIVES;
-    return true;
+    return model_derivatives(inst->workspace, &inst->values, x, dx, inst);
 }
 
 bool fmu_get_continuous_states(FmuInstance *inst, double *x, size_t n, const char *what) {

@@ -71,8 +71,8 @@ struct FmuInstance {
     OdeCarry ode_carry;
     bool stiffness_warned;
     double *ode_x, *ode_atol;   /* one per continuous state; ode_x also serves fmu_get_derivatives */
-    double *state_block;     /* the states and their derivatives inside values.real when their value */
-    double *derivative_block;/* references are consecutive (the hot calls then skip the index tables), else NULL */
+    double *state_block;     /* the states inside values.real when their value references are
+                              * consecutive (the hot calls then skip the index table), else NULL */
     double *seed, *tangent;  /* work arrays of directional derivatives, one entry per Real */
     double last_successful_time;
 };
@@ -144,12 +144,32 @@ static inline bool fmu_state_array_valid(FmuInstance *instance, const void *arra
     return fmu_state_array_refused(instance, array, n, what);
 }
 
-/* Set the continuous states; refuses a wrong size, NULL or a non-finite element, naming it. */
-bool fmu_set_continuous_states(FmuInstance *instance, const double *x, size_t n, const char *what);
+/* Out-of-line parts of fmu_set_continuous_states: the refusal of a non-finite state
+ * (logged), the states stored through the index table. */
+bool fmu_refuse_non_finite_state(FmuInstance *instance, const double *x);
+void fmu_store_states(FmuInstance *instance, const double *x);
+
+/* Set the continuous states; refuses a wrong size, NULL or a non-finite element, naming it.
+ * Inline: with fmu_get_derivatives the hot pair of every Model Exchange integrator. */
+static inline bool fmu_set_continuous_states(FmuInstance *instance, const double *x, size_t n, const char *what) {
+    if (!fmu_state_array_valid(instance, x, n, what)) return false;
+    /* all checked before any is written: a refused call changes nothing. x * 0 is 0 for
+     * finite x and NaN for inf or NaN, so one sum tells whether all are finite */
+    double probe = 0.0;
+    for (size_t i = 0; i < n; i++) probe += x[i] * 0.0;
+    if (probe != 0.0) return fmu_refuse_non_finite_state(instance, x);
+    if (!instance->state_block) {
+        fmu_store_states(instance, x);
+        return true;
+    }
+    for (size_t i = 0; i < n; i++) instance->state_block[i] = x[i];
+    instance->computed = FMU_COMPUTED_NOTHING;
+    return true;
+}
 
 /* The state derivatives into dx (one per continuous state: check it with
- * fmu_state_array_valid), computed from the model only when the values have changed since
- * they last were; false (logged) when they cannot be computed. */
+ * fmu_state_array_valid): those of the value table when they are up to date, else computed
+ * by the model; false (logged) when they cannot be computed. */
 bool fmu_get_derivatives(FmuInstance *instance, double *dx);
 
 /* Copy the continuous states or their nominal values into x. */
