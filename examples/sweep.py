@@ -342,7 +342,12 @@ def run_distributed(cases: list[dict[str, float]], settings: Settings = Settings
     try:
         plugin = FmuPlugin({"plant.fmu": Path(plant_fmu).read_bytes(),
                             "controller.fmu": Path(controller_fmu).read_bytes()})
-        client.register_plugin(plugin, name=plugin.name)
+        # the plugin's name is a hash of the FMUs: workers that have it keep their extracted,
+        # instantiated FMUs for this sweep too (registering again would replace them)
+        name = plugin.name
+        present = client.run(lambda dask_worker: name in dask_worker.plugins)
+        if not present or not all(present.values()):
+            client.register_plugin(plugin, name=name)
         if batch is None:
             workers_now = max(1, len(client.scheduler_info().get("workers", {})))
             batch = math.ceil(len(cases) / (TASKS_PER_WORKER * workers_now))

@@ -239,13 +239,15 @@ def python_sanitizer_env(cc: str = "cc", reports: Path | None = None,
     of child processes are seen too (gcc's libubsan ignores log_path: its reports go to
     stderr, and the abort fails the process). SEGV is left to the default handler: tests
     that provoke one on purpose (guard pages) keep working, and an unexpected one still
-    kills the process."""
+    kills the process. new/delete size checks are off: the FMUs are C (no operator new), and
+    the one report they gave is a sized-delete mismatch inside Ecos's own C++ library
+    (ecospy's libecosc.so, ecos_simulation_create_from_ssp), not in anything built here."""
     env = dict(os.environ if base is None else base)
     runtimes = [subprocess.run([cc, f"-print-file-name={lib}"], capture_output=True, text=True).stdout.strip()
                 for lib in ("libasan.so", "libstdc++.so")]
     env["LD_PRELOAD"] = " ".join(runtimes)
     log = f":log_path={reports / 'asan'}" if reports else ""
-    env["ASAN_OPTIONS"] = f"detect_leaks=0:abort_on_error=1:handle_segv=0{log}"
+    env["ASAN_OPTIONS"] = f"detect_leaks=0:abort_on_error=1:handle_segv=0:new_delete_type_mismatch=0{log}"
     log = f":log_path={reports / 'ubsan'}" if reports else ""
     env["UBSAN_OPTIONS"] = f"halt_on_error=1:abort_on_error=1:print_stacktrace=1{log}"
     return env
