@@ -84,15 +84,7 @@ def run_ecos(ssp: Path | str, stop_time: float | None = None, step: float | None
     ssp = Path(ssp)
     description = load_ssp(ssp)
     try:
-        stop_time = description.stop_time if stop_time is None else float(stop_time)
-        step = description.step_size if step is None else float(step)
-        if stop_time is None or step is None:
-            raise ValueError(f"{ssp.name} gives no default stop time or step: pass them")
-        if description.start_time != 0.0:
-            raise ValueError("Ecos runner: only start time 0 is supported")
-        steps = int(round(stop_time / step))
-        if abs(steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
-            raise ValueError(f"stop time {stop_time} is not a whole number of steps of {step}")
+        stop_time, step, steps = description.fixed_grid(stop_time, step, "Ecos")
         set_name = parameter_set_name(description)
         overrides = {}
         for qualified, value in (start_values or {}).items():

@@ -83,15 +83,7 @@ def run_libcosim(ssp: Path | str, stop_time: float | None = None, step: float | 
 
     description = load_ssp(ssp)
     try:
-        stop_time = description.stop_time if stop_time is None else float(stop_time)
-        step = description.step_size if step is None else float(step)
-        if stop_time is None or step is None:
-            raise ValueError(f"{Path(ssp).name} gives no default stop time or step: pass them")
-        if description.start_time != 0.0:
-            raise ValueError("libcosim runner: only start time 0 is supported")
-        steps = int(round(stop_time / step))
-        if abs(steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
-            raise ValueError(f"stop time {stop_time} is not a whole number of steps of {step}")
+        stop_time, step, steps = description.fixed_grid(stop_time, step, "libcosim")
 
         # what libcosim does not apply from the SSP (start values of non-parameter, non-input
         # variables; none in this project's SSP), and every override

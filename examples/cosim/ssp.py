@@ -134,6 +134,21 @@ class SystemDescription:
             variable = alias
         return component, variable, convert(value, variable, f"start value {qualified}")
 
+    def fixed_grid(self, stop_time: float | None, step: float | None, engine: str) -> tuple[float, float, int]:
+        """(stop time, step, number of steps) of a fixed-step run from time 0 on `engine`: the
+        SSP's defaults where None is given; ValueError when there are none, the SSP starts
+        elsewhere, or the stop time is not a whole number of steps."""
+        stop_time = self.stop_time if stop_time is None else float(stop_time)
+        step = self.step_size if step is None else float(step)
+        if stop_time is None or step is None:
+            raise ValueError(f"{self.path.name} gives no default stop time or step: pass them")
+        if self.start_time != 0.0:
+            raise ValueError(f"{engine} runner: only start time 0 is supported")
+        steps = int(round(stop_time / step))
+        if abs(steps * step - stop_time) > 1e-9 * max(1.0, stop_time):
+            raise ValueError(f"stop time {stop_time} is not a whole number of steps of {step}")
+        return stop_time, step, steps
+
     def close(self) -> None:
         if self.workdir is not None:
             shutil.rmtree(self.workdir, ignore_errors=True)
