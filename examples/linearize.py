@@ -58,6 +58,21 @@ class _Log:
         self.messages.append(message.decode(errors="replace"))
 
 
+def _callbacks(log: "_Log"):
+    """FMI callbacks whose logger records into `log` (keep them alive as long as the instance)."""
+    from fmpy import calloc, free
+    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE)
+    from fmpy.logging import addLoggerProxy
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(log)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(callbacks))      # formats the FMU's printf-style messages
+    return callbacks
+
+
 def _call(log, what, function, *args):
     try:
         return function(*args)
@@ -77,10 +92,7 @@ def linearize(fmu_path: Path | str = ROOT / "dist" / "CartPole.fmu", start: dict
     ({name: value} for states, inputs and parameters; the rest at defaults but
     q2 = 0: upright at rest)."""
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-    from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
-    from fmpy import calloc, free
-    from fmpy.logging import addLoggerProxy
+    from fmpy.fmi2 import FMU2Model
 
     fmu_path = Path(fmu_path)
     md = read_model_description(str(fmu_path))
@@ -91,11 +103,7 @@ def linearize(fmu_path: Path | str = ROOT / "dist" / "CartPole.fmu", start: dict
     point.update({k: float(v) for k, v in (start or {}).items()})
 
     log = _Log()
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(log)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))      # formats the FMU's printf-style messages
+    callbacks = _callbacks(log)
     unzipdir = extract(str(fmu_path))
     fmu = FMU2Model(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
                     instanceName="linearize")
@@ -130,10 +138,7 @@ def controller_design(controller_fmu: Path | str, parameters: dict, weights: dic
     """The controller FMU's weights (model description defaults, `weights` overriding)
     and the gains K_q1 ... K_qd2 it computes at initialization for the plant `parameters`."""
     from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-    from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
-    from fmpy import calloc, free
-    from fmpy.logging import addLoggerProxy
+    from fmpy.fmi2 import FMU2Slave
 
     controller_fmu = Path(controller_fmu)
     md = read_model_description(str(controller_fmu))
@@ -148,11 +153,7 @@ def controller_design(controller_fmu: Path | str, parameters: dict, weights: dic
         chosen[name] = float(value)
 
     log = _Log()
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(log)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))      # formats the FMU's printf-style messages
+    callbacks = _callbacks(log)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(controller_fmu)),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="design")
     fmu.instantiate(loggingOn=False, callbacks=callbacks)

@@ -466,14 +466,19 @@ static fmi3Status apply_written(FmuInstance *inst) {
     return fmi3OK;
 }
 
+/* May the variables be read, and are their values up to date? Logs why not. */
+static bool readable(FmuInstance *inst, Fmi3Type type, const fmi3ValueReference vr[], size_t nvr, const void *values,
+                     size_t n_values) {
+    return check_references(inst, type, vr, nvr, values, n_values, false) &&
+           update_for_reading(inst, vr, nvr) == fmi3OK;
+}
+
 /* ---- getting and setting values ---- */
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Float64 values[], size_t nValues) {
     BEGIN(fmi3GetFloat64, 0)
-    if (!check_references(inst, FMI3_FLOAT64, valueReferences, nValueReferences, values, nValues, false))
-        return fmi3Error;
-    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    if (!readable(inst, FMI3_FLOAT64, valueReferences, nValueReferences, values, nValues)) return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++) {
         const FmuVariable *v = variable_of(inst, valueReferences[k]);
         values[k] = v ? inst->values.real[v->vr] : inst->time;
@@ -484,9 +489,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         fmi3Int32 values[], size_t nValues) {
     BEGIN(fmi3GetInt32, 0)
-    if (!check_references(inst, FMI3_INT32, valueReferences, nValueReferences, values, nValues, false))
-        return fmi3Error;
-    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    if (!readable(inst, FMI3_INT32, valueReferences, nValueReferences, values, nValues)) return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++)
         values[k] = (fmi3Int32)inst->values.integer[variable_of(inst, valueReferences[k])->vr];
     return fmi3OK;
@@ -495,9 +498,7 @@ fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
 fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         fmi3Int64 values[], size_t nValues) {
     BEGIN(fmi3GetInt64, 0)
-    if (!check_references(inst, FMI3_INT64, valueReferences, nValueReferences, values, nValues, false))
-        return fmi3Error;
-    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    if (!readable(inst, FMI3_INT64, valueReferences, nValueReferences, values, nValues)) return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++)
         values[k] = (fmi3Int64)inst->values.integer[variable_of(inst, valueReferences[k])->vr];
     return fmi3OK;
@@ -506,9 +507,7 @@ fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                           fmi3Boolean values[], size_t nValues) {
     BEGIN(fmi3GetBoolean, 0)
-    if (!check_references(inst, FMI3_BOOLEAN, valueReferences, nValueReferences, values, nValues, false))
-        return fmi3Error;
-    if (update_for_reading(inst, valueReferences, nValueReferences) != fmi3OK) return fmi3Error;
+    if (!readable(inst, FMI3_BOOLEAN, valueReferences, nValueReferences, values, nValues)) return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++)
         values[k] = inst->values.boolean[variable_of(inst, valueReferences[k])->vr] != 0;
     return fmi3OK;
