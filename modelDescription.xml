@@ -13,7 +13,16 @@
     <SourceFiles>
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
+      <File name="fmu_log.c"/>
+      <File name="fmu_life_cycle.c"/>
+      <File name="fmu_values.c"/>
+      <File name="fmu_update.c"/>
+      <File name="fmu_partial_derivatives.c"/>
+      <File name="fmu_model_exchange.c"/>
+      <File name="fmu_co_simulation.c"/>
+      <File name="fmu_integration.c"/>
       <File name="fmu_state.c"/>
+      <File name="fmu_snapshot.c"/>
       <File name="ode_explicit.c"/>
       <File name="ode_cvode_unavailable.c"/>
       <File name="serial_chain.c"/>
@@ -30,7 +39,16 @@
     <SourceFiles>
       <File name="fmi2_api.c"/>
       <File name="fmu_instance.c"/>
+      <File name="fmu_log.c"/>
+      <File name="fmu_life_cycle.c"/>
+      <File name="fmu_values.c"/>
+      <File name="fmu_update.c"/>
+      <File name="fmu_partial_derivatives.c"/>
+      <File name="fmu_model_exchange.c"/>
+      <File name="fmu_co_simulation.c"/>
+      <File name="fmu_integration.c"/>
       <File name="fmu_state.c"/>
+      <File name="fmu_snapshot.c"/>
       <File name="ode_explicit.c"/>
       <File name="ode_cvode_unavailable.c"/>
       <File name="serial_chain.c"/>

@@ -110,16 +110,6 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
     return true;
 }
 
-bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log) {
-    /* never called: no continuous states */
-    (void)workspace;
-    (void)values;
-    (void)x;
-    (void)dx;
-    (void)log;
-    return true;
-}
-
 bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
     (void)values;
@@ -128,18 +118,6 @@ bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInsta
     (void)log;
     w->committed_mode = w->mode;
     return true;
-}
-
-bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
-                                  double *tangent, bool outputs, FmuInstance *log) {
-    /* never called: the model description does not declare providesDirectionalDerivative */
-    (void)workspace;
-    (void)values;
-    (void)seed;
-    (void)tangent;
-    (void)outputs;
-    fmu_log_error(log, "directional derivatives are not provided by this model");
-    return false;
 }
 
 /* the hysteresis remembers the mode committed at the last step */
@@ -159,3 +137,8 @@ bool model_set_state(void *workspace, const double *state, FmuInstance *log) {
     w->committed_mode = (ControlMode)(int)state[0];
     return true;
 }
+
+/* no continuous states, no directional derivatives: the framework's model_derivatives and
+ * model_directional_derivative */
+#define FMU_MODEL_HAS_HIDDEN_STATE
+#include "fmu_model_defaults.h"

@@ -1,11 +1,12 @@
-/* The FMI 3.0 API (Model Exchange and Co-Simulation) over the framework core.
+/* The FMI 3.0 API (Model Exchange and Co-Simulation) over the FMI core (fmu_core.h).
  *
- * The same rules as the FMI 2.0 layer (fmi2/fmi2_api.c): every function first checks
- * its instance pointer and the life-cycle state against the mask of states in which
- * FMI 3.0 allows the call (one table below); a refused call returns fmi3Error with a
- * message naming the function and leaves the instance unchanged. A failure of the model
- * itself (invalid parameters, a failed step) moves the instance to the error state, from
- * which only getters, FMU state functions, fmi3Reset and fmi3FreeInstance are accepted.
+ * As the FMI 2.0 layer (fmi2/fmi2_api.c), it keeps only what is FMI 3.0's own: the
+ * signatures, the mask of states in which FMI 3.0 allows each call (one table below,
+ * checked before anything else: a refused call returns fmi3Error with a message naming
+ * the function and leaves the instance unchanged), its types and value references, and
+ * its words for the core's messages. A failure of the model itself (invalid parameters, a
+ * failed step) moves the instance to the error state, from which only getters, FMU state
+ * functions, fmi3Reset and fmi3FreeInstance are accepted.
  *
  * Value references: FMI 3.0 numbers all variables together. The value reference of a
  * variable is its index in the generated table (sorted by type, then FMI 2.0 value
@@ -21,11 +22,9 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
 #include "fmi3Functions.h"
-#include "fmu_instance.h"
-#include "fmu_state.h"
+#include "fmu_core.h"
 
 /* ---- where each call is allowed (FMI 3.0 state machines, sections 3.2 and 4.2) ---- */
 
@@ -84,45 +83,25 @@
 #define ME_ONLY FMU_ME_ONLY
 #define CS_ONLY FMU_CS_ONLY
 
-/* Enter an API function: resolve the instance, name the call, check the state.
- * Returns fmi3Error from the caller when the call is not allowed. */
-#define BEGIN_MASK(function, mask, only)                                                          \
-    FmuInstance *inst = (FmuInstance *)instance;                                                   \
-    if (!inst) return fmi3Error;                                                                   \
-    inst->call = function;                                                                         \
-    if (!allowed(inst, mask, only)) return fmi3Error;
+/* Enter an API function (FMU_ENTER); returns fmi3Error from the caller when the call is
+ * not allowed. */
+#define BEGIN_MASK(function, mask, only) FMU_ENTER(instance, function, mask, only, fmi3Error)
 #define BEGIN(function, only) BEGIN_MASK(#function, MASK_##function, only)
 
-static const char *state_name(FmuState state) {
-    switch (state) {
-    case FMU_INSTANTIATED: return "the instantiated state";
-    case FMU_INITIALIZATION_MODE: return "initialization mode";
-    case FMU_EVENT_MODE: return "event mode";
-    case FMU_CONTINUOUS_TIME_MODE: return "continuous-time mode";
-    case STEP_MODE: return "step mode";
-    case FMU_TERMINATED: return "the terminated state";
-    case FMU_ERROR: return "the error state (call fmi3Reset or fmi3FreeInstance)";
-    default: return "this state";
-    }
-}
+/* the core's status is an fmi3Status */
+FMU_STATUS_MATCHES(fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal);
+#define STATUS(core_call) ((fmi3Status)(core_call))
 
-static inline bool allowed(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
-    return fmu_call_allowed(inst, mask, only, state_name);
-}
-
-/* A failure of the model: the simulation cannot go on with this instance. */
-static fmi3Status model_failed(FmuInstance *inst) {
-    inst->state = FMU_ERROR;
-    return fmi3Error;
-}
-
-static fmi3Status unsupported(FmuInstance *inst, const char *what) {
-    fmu_log(inst, FMU_LOG_ERROR, "not supported: %s", what);
-    return fmi3Error;
-}
+static const FmuApi FMI3 = {
+    .step_state = "step mode",
+    .error_state = "the error state (call fmi3Reset or fmi3FreeInstance)",
+    .fmu_state = "FMUState",
+    .can_get_and_set = "canGetAndSetFMUState",
+    .names_state_not_settable = true,
+};
 
 static fmi3Status null_argument(FmuInstance *inst, const char *name) {
-    fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", name);
+    fmu_given(inst, NULL, name);
     return fmi3Error;
 }
 
@@ -149,29 +128,7 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
                                const fmi3String categories[]) {
     BEGIN(fmi3SetDebugLogging, 0)
-    const FmuModelInfo *info = inst->info;
-    if (nCategories > 0 && !categories) {
-        fmu_log(inst, FMU_LOG_ERROR, "categories is NULL but nCategories = %zu", nCategories);
-        return fmi3Error;
-    }
-    /* check every category before changing anything */
-    for (size_t k = 0; k < nCategories; k++) {
-        bool known = false;
-        for (size_t j = 0; categories[k] && j < info->n_log_categories; j++)
-            known = known || strcmp(categories[k], info->log_categories[j]) == 0;
-        if (!known) {
-            fmu_log(inst, FMU_LOG_ERROR, "unknown log category \"%s\"", categories[k] ? categories[k] : "(NULL)");
-            return fmi3Error;
-        }
-    }
-    inst->logging_on = loggingOn;
-    for (size_t k = 0; k < info->n_log_categories; k++) {
-        bool listed = nCategories == 0;
-        for (size_t j = 0; j < nCategories; j++)
-            listed = listed || strcmp(categories[j], info->log_categories[k]) == 0;
-        fmu_enable_log_category(inst, info->log_categories[k], listed);
-    }
-    return fmi3OK;
+    return STATUS(fmu_set_debug_logging(inst, loggingOn, nCategories, categories));
 }
 
 /* Log through the importer's logger before an instance exists. */
@@ -192,14 +149,11 @@ static FmuInstance *instantiate(const char *function, fmi3String instanceName, f
                                 bool co_simulation, bool event_mode_used, fmi3Boolean loggingOn,
                                 fmi3InstanceEnvironment environment, fmi3LogMessageCallback logMessage) {
     const FmuModelInfo *info = &fmu_model_info;
-    if (!instanceName || !instanceName[0]) {
-        log_without_instance(environment, logMessage, function, "instanceName must be a non-empty string");
-        return NULL;
-    }
-    if (!instantiationToken || strcmp(instantiationToken, info->guid) != 0) {
-        log_without_instance(environment, logMessage, function,
-                             "instantiationToken \"%s\" does not match this FMU's \"%s\"",
-                             instantiationToken ? instantiationToken : "(NULL)", info->guid);
+    char why[256];
+    const char *refused = fmu_instantiation_refused(instanceName, instantiationToken, "instantiationToken", why,
+                                                    sizeof why);
+    if (refused) {
+        log_without_instance(environment, logMessage, function, "%s", refused);
         return NULL;
     }
     if (co_simulation ? !info->co_simulation : !info->model_exchange) {
@@ -207,25 +161,11 @@ static FmuInstance *instantiate(const char *function, fmi3String instanceName, f
                              co_simulation ? "Co-Simulation" : "Model Exchange");
         return NULL;
     }
-    Fmi3Environment *env = calloc(1, sizeof *env);
-    if (!env) {
-        log_without_instance(environment, logMessage, function, "out of memory");
-        return NULL;
-    }
-    env->environment = environment;
-    env->log_message = logMessage;
+    const Fmi3Environment env = {environment, logMessage};
     const FmuAllocator allocator = {calloc, free};
-    FmuInstance *inst = fmu_instance_new(instanceName, co_simulation, allocator, fmi3_log_sink, env, loggingOn);
-    if (!inst) {
-        free(env);
-        log_without_instance(environment, logMessage, function, "out of memory");
-        return NULL;
-    }
-    inst->co_simulation_event_mode = co_simulation && event_mode_used;
-    inst->call = function;
-    fmu_log(inst, FMU_LOG_CALL, "instance of %s created for %s", info->model_identifier,
-            co_simulation ? (event_mode_used ? "Co-Simulation with event mode" : "Co-Simulation")
-                          : "Model Exchange");
+    FmuInstance *inst = fmu_instantiate(function, instanceName, co_simulation, event_mode_used, &FMI3, allocator,
+                                        fmi3_log_sink, &env, sizeof env, loggingOn);
+    if (!inst) log_without_instance(environment, logMessage, function, "out of memory");
     return inst;
 }
 
@@ -279,56 +219,36 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
     return NULL;
 }
 
-void fmi3FreeInstance(fmi3Instance instance) {
-    FmuInstance *inst = (FmuInstance *)instance;
-    if (!inst) return;
-    inst->call = "fmi3FreeInstance";
-    if (!allowed(inst, MASK_fmi3FreeInstance, FMU_ANY_INTERFACE)) return;
-    Fmi3Environment *env = inst->log_env;
-    fmu_instance_free(inst);
-    free(env);
-}
+void fmi3FreeInstance(fmi3Instance instance) { fmu_free_instance(instance, "fmi3FreeInstance", MASK_fmi3FreeInstance); }
 
 /* ---- initialization, events, termination, reset ---- */
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined, fmi3Float64 tolerance,
                                        fmi3Float64 startTime, fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
     BEGIN(fmi3EnterInitializationMode, 0)
-    if (!fmu_setup_experiment(inst, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
-        return fmi3Error;
-    inst->state = FMU_INITIALIZATION_MODE;
-    return fmi3OK;
+    const FmuStatus setup = fmu_setup_experiment(inst, toleranceDefined, tolerance, startTime, stopTimeDefined,
+                                                 stopTime);
+    return STATUS(setup == FMU_OK ? fmu_enter_initialization_mode(inst) : setup);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     BEGIN(fmi3ExitInitializationMode, 0)
-    if (!fmu_update(inst)) return model_failed(inst);
-    inst->last_successful_time = inst->time;
-    /* Model Exchange and Co-Simulation with eventModeUsed continue in event mode */
-    inst->state = inst->co_simulation && !inst->co_simulation_event_mode ? STEP_MODE : FMU_EVENT_MODE;
-    return fmi3OK;
+    return STATUS(fmu_exit_initialization_mode(inst));
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
     BEGIN(fmi3EnterEventMode, 0)
-    if (inst->co_simulation && !inst->co_simulation_event_mode) {
-        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created with eventModeUsed = false");
-        return fmi3Error;
-    }
-    inst->state = FMU_EVENT_MODE;
-    return fmi3OK;
+    return STATUS(fmu_enter_event_mode(inst));
 }
 
 fmi3Status fmi3Terminate(fmi3Instance instance) {
     BEGIN(fmi3Terminate, 0)
-    inst->state = FMU_TERMINATED;
-    return fmi3OK;
+    return STATUS(fmu_terminate(inst));
 }
 
 fmi3Status fmi3Reset(fmi3Instance instance) {
     BEGIN(fmi3Reset, 0)
-    fmu_instance_reset(inst);
-    return fmi3OK;
+    return STATUS(fmu_reset(inst));
 }
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
@@ -343,7 +263,7 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
     if (!nextEventTimeDefined) return null_argument(inst, "nextEventTimeDefined");
     if (!nextEventTime) return null_argument(inst, "nextEventTime");
     /* no discrete states, no time or state events: the values set in event mode just hold */
-    if (!fmu_update(inst)) return model_failed(inst);
+    if (!fmu_update(inst)) return STATUS(fmu_model_failed(inst));
     *discreteStatesNeedUpdate = fmi3False;
     *terminateSimulation = fmi3False;
     *nominalsOfContinuousStatesChanged = fmi3False;
@@ -372,39 +292,12 @@ static const char *type_name(Fmi3Type type) {
     return names[type];
 }
 
-static const char *causality_name(FmuCausality causality) {
-    static const char *const names[] = {"parameter", "calculatedParameter", "input", "output",
-                                        "local", "independent"};
-    return names[causality];
-}
-
-static const char *variability_name(FmuVariability variability) {
-    static const char *const names[] = {"constant", "fixed", "tunable", "discrete", "continuous"};
-    return names[variability];
-}
-
 /* the FMI 3.0 value reference of `time`: right after the variable table */
 static fmi3ValueReference time_vr(const FmuInstance *inst) { return (fmi3ValueReference)inst->info->n_variables; }
 
 /* The variable with FMI 3.0 value reference vr, or NULL (for `time` too). */
 static const FmuVariable *variable_of(const FmuInstance *inst, fmi3ValueReference vr) {
     return vr < inst->info->n_variables ? &inst->info->variables[vr] : NULL;
-}
-
-/* May variable v be written in the instance's current state? (FMI 3.0, 2.3.x state tables) */
-static bool settable(const FmuInstance *inst, const FmuVariable *v) {
-    const bool input = v->causality == FMU_INPUT;
-    const bool has_start = v->initial == FMU_EXACT || v->initial == FMU_APPROX || input ||
-                           (v->causality == FMU_PARAMETER && v->initial == FMU_INITIAL_NONE);
-    if (v->variability == FMU_CONSTANT) return false;
-    switch (inst->state) {
-    case FMU_INSTANTIATED:
-    case FMU_INITIALIZATION_MODE: return has_start;
-    case FMU_EVENT_MODE:
-    case STEP_MODE: return input || (v->causality == FMU_PARAMETER && v->variability == FMU_TUNABLE);
-    case FMU_CONTINUOUS_TIME_MODE: return input && v->variability == FMU_CONTINUOUS;
-    default: return false;
-    }
 }
 
 /* Resolve and check all value references before anything is read or written, so a refused
@@ -436,41 +329,18 @@ static bool check_references(FmuInstance *inst, Fmi3Type type, const fmi3ValueRe
                     type_name(fmi3_type(v)), type_name(type));
             return false;
         }
-        if (for_setting && !settable(inst, v)) {
-            fmu_log(inst, FMU_LOG_ERROR, "variable %s (vr %u, causality %s, variability %s) cannot be set in %s",
-                    v->name, vr[k], causality_name(v->causality), variability_name(v->variability),
-                    state_name(inst->state));
-            return false;
-        }
+        if (for_setting && !fmu_settable(inst, v, vr[k])) return false;
     }
     return true;
 }
 
-/* Values that depend on others are brought up to date before they are read, in every
- * state (after fmi3Terminate the final values must be readable). When they cannot be
- * computed the read fails rather than hand out stale or non-finite numbers. */
-static fmi3Status update_for_reading(FmuInstance *inst, const fmi3ValueReference vr[], size_t nvr) {
-    bool calculated = false;
-    for (size_t k = 0; k < nvr && !calculated; k++) {
-        const FmuVariable *v = variable_of(inst, vr[k]);
-        calculated = v && (v->initial == FMU_CALCULATED || v->causality == FMU_CALCULATED_PARAMETER);
-    }
-    if (!calculated || fmu_update(inst)) return fmi3OK;
-    return model_failed(inst);
-}
-
-/* after a write: a tunable parameter changed after initialization takes effect now */
-static fmi3Status apply_written(FmuInstance *inst) {
-    if ((inst->state & (FMU_EVENT_MODE | STEP_MODE)) && inst->parameters_dirty && !fmu_update(inst))
-        return model_failed(inst);
-    return fmi3OK;
-}
-
-/* May the variables be read, and are their values up to date? Logs why not. */
+/* May the variables be read? Logs why not. Brings their values up to date. */
 static bool readable(FmuInstance *inst, Fmi3Type type, const fmi3ValueReference vr[], size_t nvr, const void *values,
                      size_t n_values) {
-    return check_references(inst, type, vr, nvr, values, n_values, false) &&
-           update_for_reading(inst, vr, nvr) == fmi3OK;
+    if (!check_references(inst, type, vr, nvr, values, n_values, false)) return false;
+    bool calculated = false;
+    for (size_t k = 0; k < nvr; k++) calculated = calculated || fmu_is_calculated(variable_of(inst, vr[k]));
+    return fmu_ready_to_read(inst, calculated) == FMU_OK;
 }
 
 /* ---- getting and setting values ---- */
@@ -518,21 +388,10 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
     BEGIN(fmi3SetFloat64, 0)
     if (!check_references(inst, FMI3_FLOAT64, valueReferences, nValueReferences, values, nValues, true))
         return fmi3Error;
-    /* inputs and states must be finite at once; parameters are judged as a whole in
-     * fmi3ExitInitializationMode, where their relations are known */
-    for (size_t k = 0; k < nValueReferences; k++) {
-        const FmuVariable *v = variable_of(inst, valueReferences[k]);
-        if (v->causality != FMU_PARAMETER && !isfinite(values[k])) {
-            fmu_log(inst, FMU_LOG_ERROR, "%s = %g refused: the value must be finite", v->name, values[k]);
-            return fmi3Error;
-        }
-    }
-    for (size_t k = 0; k < nValueReferences; k++) {
-        const FmuVariable *v = variable_of(inst, valueReferences[k]);
-        inst->values.real[v->vr] = values[k];
-        fmu_touch(inst, v);
-    }
-    return apply_written(inst);
+    for (size_t k = 0; k < nValueReferences; k++)
+        if (!fmu_real_acceptable(inst, variable_of(inst, valueReferences[k]), values[k])) return fmi3Error;
+    for (size_t k = 0; k < nValueReferences; k++) fmu_write_real(inst, variable_of(inst, valueReferences[k]), values[k]);
+    return STATUS(fmu_values_written(inst));
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
@@ -540,12 +399,9 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference valueRef
     BEGIN(fmi3SetInt32, 0)
     if (!check_references(inst, FMI3_INT32, valueReferences, nValueReferences, values, nValues, true))
         return fmi3Error;
-    for (size_t k = 0; k < nValueReferences; k++) {
-        const FmuVariable *v = variable_of(inst, valueReferences[k]);
-        inst->values.integer[v->vr] = (int)values[k];
-        fmu_touch(inst, v);
-    }
-    return apply_written(inst);
+    for (size_t k = 0; k < nValueReferences; k++)
+        fmu_write_integer(inst, variable_of(inst, valueReferences[k]), (int)values[k]);
+    return STATUS(fmu_values_written(inst));
 }
 
 fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
@@ -561,12 +417,9 @@ fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
             return fmi3Error;
         }
     }
-    for (size_t k = 0; k < nValueReferences; k++) {
-        const FmuVariable *v = variable_of(inst, valueReferences[k]);
-        inst->values.integer[v->vr] = (int)values[k];
-        fmu_touch(inst, v);
-    }
-    return apply_written(inst);
+    for (size_t k = 0; k < nValueReferences; k++)
+        fmu_write_integer(inst, variable_of(inst, valueReferences[k]), (int)values[k]);
+    return STATUS(fmu_values_written(inst));
 }
 
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
@@ -574,12 +427,9 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
     BEGIN(fmi3SetBoolean, 0)
     if (!check_references(inst, FMI3_BOOLEAN, valueReferences, nValueReferences, values, nValues, true))
         return fmi3Error;
-    for (size_t k = 0; k < nValueReferences; k++) {
-        const FmuVariable *v = variable_of(inst, valueReferences[k]);
-        inst->values.boolean[v->vr] = values[k] ? 1 : 0;
-        fmu_touch(inst, v);
-    }
-    return apply_written(inst);
+    for (size_t k = 0; k < nValueReferences; k++)
+        fmu_write_boolean(inst, variable_of(inst, valueReferences[k]), values[k]);
+    return STATUS(fmu_values_written(inst));
 }
 
 /* Types these models have no variables of (and clocks): an access to nothing succeeds,
@@ -737,24 +587,24 @@ fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference 
     BEGIN_MASK("fmi3ActivateModelPartition", ANY_LIVE_STATE, 0)
     (void)clockReference;
     (void)activationTime;
-    return unsupported(inst, "scheduled execution: this FMU has no clocks and no model partitions");
+    return STATUS(fmu_unsupported(inst, "scheduled execution: this FMU has no clocks and no model partitions"));
 }
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
     BEGIN_MASK("fmi3EvaluateDiscreteStates", ANY_LIVE_STATE, 0)
-    return unsupported(inst, "providesEvaluateDiscreteStates is false (the model has no discrete states)");
+    return STATUS(fmu_unsupported(inst, "providesEvaluateDiscreteStates is false (the model has no discrete states)"));
 }
 
 /* ---- configuration mode and dependencies: not provided ---- */
 
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
     BEGIN_MASK("fmi3EnterConfigurationMode", ANY_LIVE_STATE, 0)
-    return unsupported(inst, "configuration mode: this FMU has no structural parameters");
+    return STATUS(fmu_unsupported(inst, "configuration mode: this FMU has no structural parameters"));
 }
 
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
     BEGIN_MASK("fmi3ExitConfigurationMode", ANY_LIVE_STATE, 0)
-    return unsupported(inst, "configuration mode: this FMU has no structural parameters");
+    return STATUS(fmu_unsupported(inst, "configuration mode: this FMU has no structural parameters"));
 }
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
@@ -762,8 +612,8 @@ fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueR
     BEGIN_MASK("fmi3GetNumberOfVariableDependencies", ANY_LIVE_STATE, 0)
     (void)valueReference;
     (void)nDependencies;
-    return unsupported(inst, "providesPerElementDependencies is false: the ModelStructure of the model "
-                             "description lists the dependencies");
+    return STATUS(fmu_unsupported(inst, "providesPerElementDependencies is false: the ModelStructure of the model "
+                             "description lists the dependencies"));
 }
 
 fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
@@ -777,74 +627,42 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
     (void)elementIndicesOfIndependents;
     (void)dependencyKinds;
     (void)nDependencies;
-    return unsupported(inst, "providesPerElementDependencies is false: the ModelStructure of the model "
-                             "description lists the dependencies");
+    return STATUS(fmu_unsupported(inst, "providesPerElementDependencies is false: the ModelStructure of the model "
+                             "description lists the dependencies"));
 }
 
-/* ---- FMU state (fmu_state.h: an fmi3FMUState is an FmuSnapshot) ---- */
-
-static bool state_supported(FmuInstance *inst) {
-    if (inst->info->can_get_and_set_state) return true;
-    fmu_log(inst, FMU_LOG_ERROR, "not supported: canGetAndSetFMUState is false");
-    return false;
-}
+/* ---- FMU state (fmu_snapshot.c) ---- */
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     BEGIN(fmi3GetFMUState, 0)
-    if (!state_supported(inst)) return fmi3Error;
-    if (!FMUState) return null_argument(inst, "FMUState");
-    /* the snapshot holds current values, not those of before the last set */
-    if (inst->state != FMU_INSTANTIATED && inst->state != FMU_ERROR && !fmu_update(inst)) return model_failed(inst);
-    FmuSnapshot *snapshot = *FMUState;
-    if (!fmu_snapshot_take(inst, &snapshot)) return fmi3Error;
-    *FMUState = snapshot;
-    return fmi3OK;
+    return STATUS(fmu_get_fmu_state(inst, FMUState));
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     BEGIN(fmi3SetFMUState, 0)
-    if (!state_supported(inst)) return fmi3Error;
-    if (!FMUState) return null_argument(inst, "FMUState");
-    return fmu_snapshot_restore(inst, FMUState) ? fmi3OK : fmi3Error;
+    return STATUS(fmu_set_fmu_state(inst, FMUState));
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     BEGIN(fmi3FreeFMUState, 0)
-    if (!state_supported(inst)) return fmi3Error;
-    if (!FMUState) return null_argument(inst, "FMUState");
-    FmuSnapshot *snapshot = *FMUState;
-    fmu_snapshot_free(inst, &snapshot);
-    *FMUState = NULL;
-    return fmi3OK;
+    return STATUS(fmu_free_fmu_state(inst, FMUState));
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     BEGIN(fmi3SerializedFMUStateSize, 0)
-    if (!state_supported(inst)) return fmi3Error;
-    if (!FMUState) return null_argument(inst, "FMUState");
-    if (!size) return null_argument(inst, "size");
-    *size = ((const FmuSnapshot *)FMUState)->size;
-    return fmi3OK;
+    return STATUS(fmu_serialized_fmu_state_size(inst, FMUState, size));
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
                                  size_t size) {
     BEGIN(fmi3SerializeFMUState, 0)
-    if (!state_supported(inst)) return fmi3Error;
-    if (!FMUState) return null_argument(inst, "FMUState");
-    if (!serializedState) return null_argument(inst, "serializedState");
-    return fmu_snapshot_serialize(inst, FMUState, serializedState, size) ? fmi3OK : fmi3Error;
+    return STATUS(fmu_serialize_fmu_state(inst, FMUState, serializedState, size));
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState *FMUState) {
     BEGIN(fmi3DeserializeFMUState, 0)
-    if (!state_supported(inst)) return fmi3Error;
-    if (!FMUState) return null_argument(inst, "FMUState");
-    FmuSnapshot *snapshot = *FMUState;
-    if (!fmu_snapshot_deserialize(inst, serializedState, size, &snapshot)) return fmi3Error;
-    *FMUState = snapshot;
-    return fmi3OK;
+    return STATUS(fmu_deserialize_fmu_state(inst, serializedState, size, FMUState));
 }
 
 /* ---- partial derivatives ---- */
@@ -858,7 +676,7 @@ static bool derivative_arguments(FmuInstance *inst, const fmi3ValueReference unk
                                  size_t n_sensitivity) {
     const FmuModelInfo *info = inst->info;
     if (!info->provides_directional_derivative) {
-        unsupported(inst, "providesDirectionalDerivatives is false");
+        fmu_unsupported(inst, "providesDirectionalDerivatives is false");
         return false;
     }
     if ((nKnowns > 0 && !knowns) || (nUnknowns > 0 && !unknowns) || (nSeed > 0 && !seed) ||
@@ -874,9 +692,7 @@ static bool derivative_arguments(FmuInstance *inst, const fmi3ValueReference unk
     }
     for (size_t k = 0; k < nKnowns; k++) {
         const FmuVariable *v = variable_of(inst, knowns[k]);
-        bool state = false;
-        for (size_t i = 0; v && i < info->n_states; i++) state = state || info->state_vr[i] == v->vr;
-        if (!v || v->type != FMU_REAL || !(state || v->causality == FMU_INPUT)) {
+        if (!v || !fmu_is_known(inst, v)) {
             fmu_log(inst, FMU_LOG_ERROR, "known vr %u is not a continuous state or input", knowns[k]);
             return false;
         }
@@ -901,16 +717,11 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueRe
                                         const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
                                         size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
     BEGIN(fmi3GetDirectionalDerivative, 0)
-    const FmuModelInfo *info = inst->info;
     if (!derivative_arguments(inst, unknowns, nUnknowns, knowns, nKnowns, seed, nSeed, nKnowns, sensitivity,
                               nSensitivity, nUnknowns))
         return fmi3Error;
     /* Float64 value references are the Real indices of the table */
-    memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
-    for (size_t k = 0; k < nKnowns; k++) inst->seed[knowns[k]] += seed[k];
-    if (!fmu_directional_derivative(inst, inst->seed, inst->tangent, true)) return model_failed(inst);
-    for (size_t k = 0; k < nUnknowns; k++) sensitivity[k] = inst->tangent[unknowns[k]];
-    return fmi3OK;
+    return STATUS(fmu_directional(inst, unknowns, nUnknowns, knowns, nKnowns, seed, sensitivity));
 }
 
 /* seed^T J, one column of the Jacobian J = d unknowns / d knowns per known, from the same
@@ -919,29 +730,17 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
                                     const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[],
                                     size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
     BEGIN(fmi3GetAdjointDerivative, 0)
-    const FmuModelInfo *info = inst->info;
     if (!derivative_arguments(inst, unknowns, nUnknowns, knowns, nKnowns, seed, nSeed, nUnknowns, sensitivity,
                               nSensitivity, nKnowns))
         return fmi3Error;
-    memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
-    for (size_t j = 0; j < nKnowns; j++) {
-        inst->seed[knowns[j]] = 1.0;
-        const bool ok = fmu_directional_derivative(inst, inst->seed, inst->tangent, true);
-        inst->seed[knowns[j]] = 0.0;
-        if (!ok) return model_failed(inst);
-        double sum = 0.0;
-        for (size_t i = 0; i < nUnknowns; i++) sum += seed[i] * inst->tangent[unknowns[i]];
-        sensitivity[j] = sum;
-    }
-    return fmi3OK;
+    return STATUS(fmu_adjoint(inst, unknowns, nUnknowns, knowns, nKnowns, seed, sensitivity));
 }
 
 /* ---- Model Exchange ---- */
 
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
     BEGIN(fmi3EnterContinuousTimeMode, ME_ONLY)
-    inst->state = FMU_CONTINUOUS_TIME_MODE;
-    return fmi3OK;
+    return STATUS(fmu_enter_continuous_time_mode(inst));
 }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
@@ -950,51 +749,42 @@ fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetF
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!enterEventMode) return null_argument(inst, "enterEventMode");
     if (!terminateSimulation) return null_argument(inst, "terminateSimulation");
-    *enterEventMode = fmi3False;
-    *terminateSimulation = fmi3False;
+    *enterEventMode = *terminateSimulation = fmi3False;
     return fmi3OK;
 }
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
     BEGIN(fmi3SetTime, ME_ONLY)
-    return fmu_set_time(inst, time) ? fmi3OK : fmi3Error;
+    return STATUS(fmu_set_time(inst, time));
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                    size_t nContinuousStates) {
     BEGIN(fmi3SetContinuousStates, ME_ONLY)
-    return fmu_set_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates") ? fmi3OK
-                                                                                                     : fmi3Error;
+    return STATUS(fmu_set_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"));
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
                                              size_t nContinuousStates) {
     BEGIN(fmi3GetContinuousStateDerivatives, ME_ONLY)
-    if (!fmu_state_array_valid(inst, derivatives, nContinuousStates, "derivatives")) return fmi3Error;
-    return fmu_get_derivatives(inst, derivatives) ? fmi3OK : model_failed(inst);
+    return STATUS(fmu_get_state_derivatives(inst, derivatives, nContinuousStates));
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
     BEGIN(fmi3GetEventIndicators, ME_ONLY)
     (void)eventIndicators;
-    if (nEventIndicators != 0) {
-        fmu_log(inst, FMU_LOG_ERROR, "nEventIndicators = %zu, but this model has no event indicators",
-                nEventIndicators);
-        return fmi3Error;
-    }
-    return fmi3OK;
+    return STATUS(fmu_get_event_indicators(inst, nEventIndicators, "nEventIndicators"));
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
     BEGIN(fmi3GetContinuousStates, ME_ONLY)
-    return fmu_get_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates") ? fmi3OK
-                                                                                                     : fmi3Error;
+    return STATUS(fmu_get_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"));
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                              size_t nContinuousStates) {
     BEGIN(fmi3GetNominalsOfContinuousStates, ME_ONLY)
-    return fmu_get_state_nominals(inst, nominals, nContinuousStates, "nominals") ? fmi3OK : fmi3Error;
+    return STATUS(fmu_get_state_nominals(inst, nominals, nContinuousStates, "nominals"));
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
@@ -1015,8 +805,7 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nConti
 
 fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
     BEGIN(fmi3EnterStepMode, CS_ONLY)
-    inst->state = STEP_MODE;
-    return fmi3OK;
+    return STATUS(fmu_enter_step_mode(inst));
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
@@ -1027,7 +816,7 @@ fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueRefere
     (void)orders;
     (void)values;
     if (nValueReferences == 0 && nValues == 0) return fmi3OK;
-    return unsupported(inst, "maxOutputDerivativeOrder is 0");
+    return STATUS(fmu_unsupported(inst, "maxOutputDerivativeOrder is 0"));
 }
 
 fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
@@ -1040,18 +829,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (!terminateSimulation) return null_argument(inst, "terminateSimulation");
     if (!earlyReturn) return null_argument(inst, "earlyReturn");
     if (!lastSuccessfulTime) return null_argument(inst, "lastSuccessfulTime");
-    const double t = currentCommunicationPoint, h = communicationStepSize;
-    if (!fmu_step_arguments_valid(inst, t, h)) return fmi3Error;
+    /* refused arguments leave the outputs as they were */
+    if (!fmu_step_arguments_valid(inst, currentCommunicationPoint, communicationStepSize)) return fmi3Error;
     /* no events, never an early return, never a request to stop */
-    *eventHandlingNeeded = fmi3False;
-    *terminateSimulation = fmi3False;
-    *earlyReturn = fmi3False;
-    inst->time = t;
-    const FmuAdvance result = fmu_advance(inst, h);
+    *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
+    const FmuStatus status = fmu_do_step(inst, currentCommunicationPoint, communicationStepSize);
     *lastSuccessfulTime = inst->last_successful_time;
-    switch (result) {
-    case FMU_ADVANCED: return fmi3OK;
-    case FMU_ADVANCED_WITH_WARNING: return fmi3Warning;
-    default: return model_failed(inst);
-    }
+    return STATUS(status);
 }

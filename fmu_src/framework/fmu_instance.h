@@ -1,6 +1,8 @@
-/* The FMI-version-independent part of an FMU instance: value storage, the life-cycle
- * state, lazy evaluation of the model, logging and the Co-Simulation step.
- * The FMI 2.0 and FMI 3.0 layers (fmi2/, fmi3/) map their APIs onto these functions. */
+/* The FMI-version-independent state of an FMU instance and the services the framework's
+ * files give each other: the instance and its life-cycle state, logging, the call check,
+ * the value table and its lazy evaluation, the Model Exchange vectors, the Co-Simulation
+ * step and its integrators. What an FMI call does is in fmu_core.h, which the FMI 2.0 and
+ * FMI 3.0 layers (fmi2/, fmi3/) map their APIs onto; a model sees only fmu_model.h. */
 #ifndef FMU_INSTANCE_H
 #define FMU_INSTANCE_H
 
@@ -17,7 +19,7 @@ typedef enum {
     FMU_INITIALIZATION_MODE = 1u << 1,
     FMU_EVENT_MODE = 1u << 2,
     FMU_CONTINUOUS_TIME_MODE = 1u << 3,
-    FMU_STEP_COMPLETE = 1u << 4,
+    FMU_STEP_COMPLETE = 1u << 4,   /* FMI 3.0: step mode */
     FMU_STEP_FAILED = 1u << 5,
     FMU_STEP_CANCELED = 1u << 6,
     FMU_TERMINATED = 1u << 7,
@@ -25,7 +27,7 @@ typedef enum {
     FMU_FATAL = 1u << 9
 } FmuState;
 
-/* each level but the first two has its log category (fmu_instance.c) */
+/* each level but the first two has its log category (fmu_log.c) */
 typedef enum { FMU_LOG_ERROR, FMU_LOG_WARNING, FMU_LOG_EVENT, FMU_LOG_CALL, FMU_LOG_INTEGRATOR } FmuLogLevel;
 
 /* delivers one formatted message to the importer */
@@ -37,11 +39,22 @@ typedef struct {
     void (*release)(void *memory);
 } FmuAllocator;
 
+/* The words in which an FMI version names what the core's messages speak of. */
+typedef struct {
+    const char *step_state;        /* FmuState FMU_STEP_COMPLETE */
+    const char *error_state;       /* FmuState FMU_ERROR, with the calls that leave it */
+    const char *fmu_state;         /* the FMU-state argument of the FMU-state calls */
+    const char *can_get_and_set;   /* the capability flag of the FMU-state calls */
+    bool names_state_not_settable; /* a variable that cannot be set: name the state ("in event mode"),
+                                    * or not ("in this state", FMI 2.0) */
+} FmuApi;
+
 /* how much of the calculated variables is up to date */
 typedef enum { FMU_COMPUTED_NOTHING, FMU_COMPUTED_DERIVATIVES, FMU_COMPUTED_ALL } FmuComputed;
 
 struct FmuInstance {
     const FmuModelInfo *info;
+    const FmuApi *api;
     char *name;
     bool co_simulation;
     bool co_simulation_event_mode; /* FMI 3.0 Co-Simulation with eventModeUsed: event mode is one of its states */
@@ -59,7 +72,7 @@ struct FmuInstance {
 
     const char *call;        /* API function being executed, prefixes every message */
     FmuLogSink log_sink;
-    void *log_env;
+    void *log_env;           /* the sink's environment: the instance's own copy */
     bool logging_on;
     unsigned log_categories; /* bit k: info->log_categories[k] is enabled */
 
@@ -77,41 +90,48 @@ struct FmuInstance {
     double last_successful_time;
 };
 
-/* NULL when memory cannot be had (the caller logs). */
-FmuInstance *fmu_instance_new(const char *name, bool co_simulation, FmuAllocator allocator,
-                              FmuLogSink sink, void *env, bool logging_on);
-void fmu_instance_free(FmuInstance *instance);
+/* ---- the instance (fmu_instance.c) ---- */
 
-/* Drop what the integrators carry from step to step (after a reset, or when the FMU state
- * it belonged to is replaced). */
-void fmu_forget_integration(FmuInstance *instance);
+/* NULL when memory cannot be had (the caller logs). The sink's environment, env_size bytes
+ * at env, is copied into the instance (the importer's may be temporary). */
+FmuInstance *fmu_instance_new(const char *name, bool co_simulation, const FmuApi *api, FmuAllocator allocator,
+                              FmuLogSink sink, const void *env, size_t env_size, bool logging_on);
+void fmu_instance_free(FmuInstance *instance);
 
 /* Back to the state right after instantiation: start values, no experiment. */
 void fmu_instance_reset(FmuInstance *instance);
+
+/* ---- logging (fmu_log.c) ---- */
 
 /* Log through the sink, prefixed with instance->call. Errors and warnings are always
  * delivered; events and calls only when logging is on and their category enabled. */
 void fmu_log(FmuInstance *instance, FmuLogLevel level, const char *format, ...) FMU_PRINTF_FORMAT(3, 4);
 
+/* Enable a category by name; false when the model does not declare it. */
+bool fmu_enable_log_category(FmuInstance *instance, const char *category, bool on);
+
+/* ---- the call check (fmu_life_cycle.c) ---- */
+
 /* Which interface type an API function belongs to. */
 typedef enum { FMU_ANY_INTERFACE = 0, FMU_ME_ONLY = 1, FMU_CS_ONLY = 2 } FmuInterfaceOnly;
 
 /* Log why instance->call may not be made now, and return false (fmu_call_allowed). */
-bool fmu_call_refused(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only, const char *state_description);
+bool fmu_call_refused(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only);
 
 /* May instance->call be made now: is the instance of the function's interface type and
  * in one of the states of `mask`? If not, log why ("illegal call sequence: not allowed in
- * <describe(state)>", the layer's name for the current state) and return false. Inline:
- * every API call passes here, and an allowed call costs two tests. */
-static inline bool fmu_call_allowed(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only,
-                                    const char *(*describe)(FmuState state)) {
+ * <the state, in the FMI version's words>") and return false. Inline: every API call
+ * passes here, and an allowed call costs two tests. */
+static inline bool fmu_call_allowed(FmuInstance *instance, unsigned mask, FmuInterfaceOnly only) {
     const bool interface_ok = only == FMU_ANY_INTERFACE || (only == FMU_CS_ONLY) == instance->co_simulation;
     if (interface_ok && (instance->state & mask)) return true;
-    return fmu_call_refused(instance, mask, only, describe(instance->state));
+    return fmu_call_refused(instance, mask, only);
 }
 
-/* Enable a category by name; false when the model does not declare it. */
-bool fmu_enable_log_category(FmuInstance *instance, const char *category, bool on);
+/* The state, in the words of the instance's FMI version. */
+const char *fmu_state_name(const FmuInstance *instance, FmuState state);
+
+/* ---- the value table (fmu_values.c) ---- */
 
 /* The variable of that type and value reference, or NULL. */
 const FmuVariable *fmu_variable(const FmuInstance *instance, FmuType type, unsigned vr);
@@ -119,19 +139,21 @@ const FmuVariable *fmu_variable(const FmuInstance *instance, FmuType type, unsig
 /* Record that a variable was written, so that dependent values are recomputed. */
 void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
 
-/* Bring every calculated variable up to date (applying changed parameters first). */
+/* ---- lazy evaluation (fmu_update.c) ---- */
+
+/* Validate changed parameters (and the integrator they choose) and let the model derive
+ * what it needs from them; false, logged, when they are invalid. */
+bool fmu_apply_parameters(FmuInstance *instance);
+
+/* Bring the calculated variables up to date: all of them, or (FMU_COMPUTED_DERIVATIVES)
+ * at least the state derivatives; applies changed parameters first. */
+bool fmu_update_to(FmuInstance *instance, FmuComputed wanted);
+
+/* Bring every calculated variable up to date. */
 bool fmu_update(FmuInstance *instance);
 
-
-/* Record the experiment (fmi2SetupExperiment, fmi3EnterInitializationMode); refuses, and
- * logs, a non-finite start, a stop before the start and a tolerance outside (0, 1). */
-bool fmu_setup_experiment(FmuInstance *instance, bool tolerance_defined, double tolerance, double start_time,
-                          bool stop_time_defined, double stop_time);
-
-/* ---- Model Exchange: time and the continuous-state vectors, checked for both FMI layers ---- */
-
-/* Set the time; refuses (and logs) a non-finite one. */
-bool fmu_set_time(FmuInstance *instance, double time);
+/* ---- Model Exchange: the continuous-state vectors, checked for both FMI layers
+ * (fmu_model_exchange.c) ---- */
 
 /* Log why `array` (named `what` in messages) is not a state-sized argument, and return
  * false (fmu_state_array_valid). */
@@ -144,42 +166,17 @@ static inline bool fmu_state_array_valid(FmuInstance *instance, const void *arra
     return fmu_state_array_refused(instance, array, n, what);
 }
 
-/* Out-of-line parts of fmu_set_continuous_states: the refusal of a non-finite state
- * (logged), the states stored through the index table. */
+/* Out-of-line parts of fmu_set_continuous_states (fmu_core.h): the refusal of a non-finite
+ * state (logged), the states stored through the index table. */
 bool fmu_refuse_non_finite_state(FmuInstance *instance, const double *x);
 void fmu_store_states(FmuInstance *instance, const double *x);
-
-/* Set the continuous states; refuses a wrong size, NULL or a non-finite element, naming it.
- * Inline: with fmu_get_derivatives the hot pair of every Model Exchange integrator. */
-static inline bool fmu_set_continuous_states(FmuInstance *instance, const double *x, size_t n, const char *what) {
-    if (!fmu_state_array_valid(instance, x, n, what)) return false;
-    /* all checked before any is written: a refused call changes nothing. x * 0 is 0 for
-     * finite x and NaN for inf or NaN, so one sum tells whether all are finite */
-    double probe = 0.0;
-    for (size_t i = 0; i < n; i++) probe += x[i] * 0.0;
-    if (probe != 0.0) return fmu_refuse_non_finite_state(instance, x);
-    if (!instance->state_block) {
-        fmu_store_states(instance, x);
-        return true;
-    }
-    for (size_t i = 0; i < n; i++) instance->state_block[i] = x[i];
-    instance->computed = FMU_COMPUTED_NOTHING;
-    return true;
-}
 
 /* The state derivatives into dx (one per continuous state: check it with
  * fmu_state_array_valid): those of the value table when they are up to date, else computed
  * by the model; false (logged) when they cannot be computed. */
 bool fmu_get_derivatives(FmuInstance *instance, double *dx);
 
-/* Copy the continuous states or their nominal values into x. */
-bool fmu_get_continuous_states(FmuInstance *instance, double *x, size_t n, const char *what);
-bool fmu_get_state_nominals(FmuInstance *instance, double *x, size_t n, const char *what);
-
-/* Co-Simulation: may a step from communication point t with size h be taken? Logs why
- * not: t must be the instance's time (up to the master's rounding), h finite and > 0,
- * t + h a later finite time, within a defined stop time. Changes nothing. */
-bool fmu_step_arguments_valid(FmuInstance *instance, double t, double h);
+/* ---- Co-Simulation: the step (fmu_co_simulation.c) and its integrators (fmu_integration.c) ---- */
 
 /* The values of the `integrator` parameter (FmuModelInfo.integrator_vr). */
 typedef enum { FMU_INTEGRATOR_EXPLICIT = 1, FMU_INTEGRATOR_CVODE = 2 } FmuIntegrator;
@@ -191,12 +188,27 @@ typedef enum { FMU_ADVANCE_FAILED, FMU_ADVANCED, FMU_ADVANCED_WITH_WARNING } Fmu
  * warning (the explicit integrator found the problem stiff) says so. */
 FmuAdvance fmu_advance(FmuInstance *instance, double h);
 
+/* Create the integrators of a Co-Simulation instance with continuous states (CVODE where
+ * this binary has it); false when memory cannot be had. */
+bool fmu_integrators_new(FmuInstance *instance);
+void fmu_integrators_free(FmuInstance *instance);
+
+/* Drop what the integrators carry from step to step (after a reset, or when the FMU state
+ * it belonged to is replaced). */
+void fmu_forget_integration(FmuInstance *instance);
+
+/* Integrate the continuous states over [time, time + h] with the chosen integrator; logs
+ * the counters, a failure, and (once) the stiffness warning. */
+FmuAdvance fmu_integrate(FmuInstance *instance, double h);
+
+/* The relative tolerance in force: the importer's if it gave one, else `rtol`. */
+double fmu_relative_tolerance(const FmuInstance *instance);
+
+/* ---- partial derivatives (fmu_partial_derivatives.c) ---- */
+
 /* Directional derivative of the calculated Reals along seed (one entry per Real vr,
  * non-zero only at continuous states and inputs) into tangent (one entry per Real vr;
  * states and inputs receive their seed); without outputs, only the derivatives'. */
 bool fmu_directional_derivative(FmuInstance *instance, const double *seed, double *tangent, bool outputs);
-
-/* The relative tolerance in force: the importer's if it gave one, else `rtol`. */
-double fmu_relative_tolerance(const FmuInstance *instance);
 
 #endif

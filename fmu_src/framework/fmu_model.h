@@ -1,11 +1,14 @@
-/* The contract between a model and the FMI layers.
+/* The contract between a model and the framework.
  *
  * A model provides two things. First, its variable table (FmuModelInfo), generated
  * from its modelDescription.xml by tools/codegen.py, so names, value references and
- * start values are typed once, in the XML. Second, four hooks with fixed names,
- * written by hand in the model's C file. The FMI layers own the API, the state
- * machine, logging, value storage and (for Co-Simulation with continuous states)
- * the integration; a model only computes.
+ * start values are typed once, in the XML. Second, the hooks below, with fixed names,
+ * written by hand in the model's C file: model_workspace_size, model_apply_parameters
+ * and model_calculate always; the others only when the model has what they serve
+ * (continuous states, directional derivatives, hidden state), the framework's defaults
+ * (fmu_model_defaults.h) standing in for the rest. The framework and its FMI layers own
+ * the API, the state machine, logging, value storage and (for Co-Simulation with
+ * continuous states) the integration; a model only computes.
  *
  * Value references are dense per type: Real vr k is values->real[k], and likewise
  * for Integer and Boolean (codegen refuses anything else).
@@ -65,10 +68,10 @@ typedef struct {
 
 typedef struct FmuInstance FmuInstance;
 
-/* ---- provided by the generated model_description.c ---- */
+/* ---- provided by the generated model_variables.c ---- */
 extern const FmuModelInfo fmu_model_info;
 
-/* ---- hooks every model implements ---- */
+/* ---- the hooks (those marked optional have defaults in fmu_model_defaults.h) ---- */
 
 /* Bytes of private per-instance workspace the hooks receive (zeroed at instantiation). */
 extern const size_t model_workspace_size;
@@ -84,29 +87,31 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
  * when a result would not be finite. */
 bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstance *log);
 
-/* The state derivatives dx at the continuous states x, every other variable as in
- * `values` (parameters applied): the right-hand side an integrator evaluates many times
- * per step, so nothing is written into `values`. Return false, after logging, when a
- * derivative would not be finite, leaving dx untouched. Models without continuous states
- * are never asked. */
+/* Optional (FMU_MODEL_HAS_DERIVATIVES). The state derivatives dx at the continuous states
+ * x, every other variable as in `values` (parameters applied): the right-hand side an
+ * integrator evaluates many times per step, so nothing is written into `values`. Return
+ * false, after logging, when a derivative would not be finite, leaving dx untouched.
+ * Models without continuous states are never asked. */
 bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log);
 
-/* Co-Simulation only: advance discrete behaviour over [t, t + h], as decided from the
- * values at the start of the step (model_calculate has run on them, with outputs), after
- * the continuous states (if any) have been integrated. Called only for models with
- * hidden state (model_state_count > 0): without it there is nothing to commit. */
+/* Optional, with the model state below (FMU_MODEL_HAS_HIDDEN_STATE). Co-Simulation only:
+ * advance discrete behaviour over [t, t + h], as decided from the values at the start of
+ * the step (model_calculate has run on them, with outputs), after the continuous states
+ * (if any) have been integrated. Called only for models with hidden state
+ * (model_state_count > 0): without it there is nothing to commit. */
 bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log);
 
-/* Directional derivative of the calculated variables along `seed` (indexed like
- * values->real, non-zero only at continuous states and inputs): write the tangent of
- * every calculated Real variable (without outputs: at least of the state derivatives)
- * into `tangent` at the same index. The values are up to date (model_calculate has run
+/* Optional (FMU_MODEL_HAS_DIRECTIONAL_DERIVATIVE). Directional derivative of the
+ * calculated variables along `seed` (indexed like values->real, non-zero only at
+ * continuous states and inputs): write the tangent of every calculated Real variable
+ * (without outputs: at least of the state derivatives) into `tangent` at the same index. The values are up to date (model_calculate has run
  * on them, with the same `outputs`). Called only when the model description declares
  * providesDirectionalDerivative. */
 bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
                                   double *tangent, bool outputs, FmuInstance *log);
 
-/* Model state that is not in the variables (e.g. a mode that a hysteresis remembers),
+/* Optional, with model_step (FMU_MODEL_HAS_HIDDEN_STATE; the default: none). Model state
+ * that is not in the variables (e.g. a mode that a hysteresis remembers),
  * as model_state_count doubles, for FMU state snapshots and their serialization.
  * model_set_state returns false, after logging, for values it cannot take. */
 #define FMU_MAX_MODEL_STATE 16   /* model_state_count may not exceed it */

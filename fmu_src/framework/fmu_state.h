@@ -49,31 +49,4 @@ bool fmu_state_check(const FmuInstance *instance, const unsigned char *bytes, si
  * when the model refuses its part; the instance is then unchanged. */
 bool fmu_state_restore(FmuInstance *instance, const unsigned char *bytes, size_t size);
 
-/* ---- the FMU states an importer holds (fmi2FMUstate, fmi3FMUState) ----
- * Each is the byte string itself, so that getting, setting and (de)serializing all
- * go through the one validated format above; allocated with the instance's
- * allocator. The API layers check their arguments for NULL first; failures are
- * logged. */
-typedef struct {
-    size_t size;
-    unsigned char bytes[];
-} FmuSnapshot;
-
-/* The instance's current state into *snapshot: overwritten in place when the size
- * fits (FMI 2.0 2.1.8, FMI 3.0 2.2.10), otherwise replaced by a new one. */
-bool fmu_snapshot_take(FmuInstance *instance, FmuSnapshot **snapshot);
-
-/* Validate the snapshot for this instance and restore it. */
-bool fmu_snapshot_restore(FmuInstance *instance, const FmuSnapshot *snapshot);
-
-/* Release *snapshot (NULL is fine) and set it to NULL. */
-void fmu_snapshot_free(FmuInstance *instance, FmuSnapshot **snapshot);
-
-/* Copy the snapshot's bytes into out, which holds size bytes. */
-bool fmu_snapshot_serialize(FmuInstance *instance, const FmuSnapshot *snapshot, unsigned char *out, size_t size);
-
-/* A new snapshot from validated bytes, replacing (and releasing) *snapshot. */
-bool fmu_snapshot_deserialize(FmuInstance *instance, const unsigned char *bytes, size_t size,
-                              FmuSnapshot **snapshot);
-
 #endif
