@@ -73,17 +73,17 @@
  * not allowed. */
 #define BEGIN(function, only) FMU_ENTER(c, #function, MASK_##function, only, fmi2Error)
 
+/* The body of an API function that is one expression of the core (FMU_CALL). */
+#define CALL(function, only, expression) FMU_CALL(c, #function, MASK_##function, only, fmi2Status, expression)
+
 /* the core's status is an fmi2Status */
 FMU_STATUS_MATCHES(fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal);
 #define STATUS(core_call) ((fmi2Status)(core_call))
 
-static const FmuApi FMI2 = {
-    .step_state = "the step-complete state",
-    .error_state = "the error state (call fmi2Reset or fmi2FreeInstance)",
-    .fmu_state = "FMUstate",
-    .can_get_and_set = "canGetAndSetFMUstate",
-    .names_state_not_settable = false,
-};
+/* FMI 2.0's words (FmuApi): the step-complete state, the error state, the FMU-state argument and
+ * its capability flag, whether a refused set names the state */
+static const FmuApi FMI2 = {"the step-complete state", "the error state (call fmi2Reset or fmi2FreeInstance)",
+                            "FMUstate", "canGetAndSetFMUstate", false};
 
 /* ---- logging ---- */
 
@@ -102,10 +102,8 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                               const fmi2String categories[]) {
-    BEGIN(fmi2SetDebugLogging, 0)
-    return STATUS(fmu_set_debug_logging(inst, loggingOn != fmi2False, nCategories, categories));
-}
+                               const fmi2String categories[])
+    CALL(fmi2SetDebugLogging, 0, fmu_set_debug_logging(inst, loggingOn != fmi2False, nCategories, categories))
 
 /* Log through the importer's logger before an instance exists. */
 static void log_without_instance(const fmi2CallbackFunctions *functions, fmi2String instanceName,
@@ -146,31 +144,20 @@ void fmi2FreeInstance(fmi2Component c) { fmu_free_instance(c, "fmi2FreeInstance"
 /* ---- initialization, termination, reset ---- */
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    BEGIN(fmi2SetupExperiment, 0)
-    return STATUS(fmu_setup_experiment(inst, toleranceDefined != fmi2False, tolerance, startTime,
-                                       stopTimeDefined != fmi2False, stopTime));
-}
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+    CALL(fmi2SetupExperiment, 0,
+         fmu_setup_experiment(inst, toleranceDefined != fmi2False, tolerance, startTime, stopTimeDefined != fmi2False,
+                              stopTime))
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    BEGIN(fmi2EnterInitializationMode, 0)
-    return STATUS(fmu_enter_initialization_mode(inst));
-}
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+    CALL(fmi2EnterInitializationMode, 0, fmu_enter_initialization_mode(inst))
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    BEGIN(fmi2ExitInitializationMode, 0)
-    return STATUS(fmu_exit_initialization_mode(inst));
-}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+    CALL(fmi2ExitInitializationMode, 0, fmu_exit_initialization_mode(inst))
 
-fmi2Status fmi2Terminate(fmi2Component c) {
-    BEGIN(fmi2Terminate, 0)
-    return STATUS(fmu_terminate(inst));
-}
+fmi2Status fmi2Terminate(fmi2Component c) CALL(fmi2Terminate, 0, fmu_terminate(inst))
 
-fmi2Status fmi2Reset(fmi2Component c) {
-    BEGIN(fmi2Reset, 0)
-    return STATUS(fmu_reset(inst));
-}
+fmi2Status fmi2Reset(fmi2Component c) CALL(fmi2Reset, 0, fmu_reset(inst))
 
 /* ---- getting and setting values: FMI 2.0 numbers each type on its own ---- */
 
@@ -267,36 +254,25 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* ---- FMU state (fmu_snapshot.c) ---- */
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    BEGIN(fmi2GetFMUstate, 0)
-    return STATUS(fmu_get_fmu_state(inst, FMUstate));
-}
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+    CALL(fmi2GetFMUstate, 0, fmu_get_fmu_state(inst, FMUstate))
 
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
-    BEGIN(fmi2SetFMUstate, 0)
-    return STATUS(fmu_set_fmu_state(inst, FMUstate));
-}
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+    CALL(fmi2SetFMUstate, 0, fmu_set_fmu_state(inst, FMUstate))
 
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    BEGIN(fmi2FreeFMUstate, 0)
-    return STATUS(fmu_free_fmu_state(inst, FMUstate));
-}
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+    CALL(fmi2FreeFMUstate, 0, fmu_free_fmu_state(inst, FMUstate))
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
-    BEGIN(fmi2SerializedFMUstateSize, 0)
-    return STATUS(fmu_serialized_fmu_state_size(inst, FMUstate, size));
-}
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+    CALL(fmi2SerializedFMUstateSize, 0, fmu_serialized_fmu_state_size(inst, FMUstate, size))
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
-    BEGIN(fmi2SerializeFMUstate, 0)
-    return STATUS(fmu_serialize_fmu_state(inst, FMUstate, (unsigned char *)serializedState, size));
-}
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
+    CALL(fmi2SerializeFMUstate, 0, fmu_serialize_fmu_state(inst, FMUstate, (unsigned char *)serializedState, size))
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate) {
-    BEGIN(fmi2DeSerializeFMUstate, 0)
-    return STATUS(fmu_deserialize_fmu_state(inst, (const unsigned char *)serializedState, size, FMUstate));
-}
+                                   fmi2FMUstate *FMUstate)
+    CALL(fmi2DeSerializeFMUstate, 0,
+         fmu_deserialize_fmu_state(inst, (const unsigned char *)serializedState, size, FMUstate))
 
 /* ---- directional derivatives ---- */
 
@@ -332,10 +308,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 
 /* ---- Model Exchange ---- */
 
-fmi2Status fmi2EnterEventMode(fmi2Component c) {
-    BEGIN(fmi2EnterEventMode, ME_ONLY)
-    return STATUS(fmu_enter_event_mode(inst));
-}
+fmi2Status fmi2EnterEventMode(fmi2Component c) CALL(fmi2EnterEventMode, ME_ONLY, fmu_enter_event_mode(inst))
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     BEGIN(fmi2NewDiscreteStates, ME_ONLY)
@@ -346,52 +319,31 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     return fmi2OK;
 }
 
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
-    BEGIN(fmi2EnterContinuousTimeMode, ME_ONLY)
-    return STATUS(fmu_enter_continuous_time_mode(inst));
-}
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+    CALL(fmi2EnterContinuousTimeMode, ME_ONLY, fmu_enter_continuous_time_mode(inst))
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
-    BEGIN(fmi2CompletedIntegratorStep, ME_ONLY)
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (!fmu_given(inst, enterEventMode, "enterEventMode") ||
-        !fmu_given(inst, terminateSimulation, "terminateSimulation"))
-        return fmi2Error;
-    *enterEventMode = *terminateSimulation = fmi2False;
-    return fmi2OK;
-}
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+    CALL(fmi2CompletedIntegratorStep, ME_ONLY,
+         fmu_completed_integrator_step(inst, noSetFMUStatePriorToCurrentPoint != fmi2False, enterEventMode,
+                                       terminateSimulation, sizeof(fmi2Boolean)))
 
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
-    BEGIN(fmi2SetTime, ME_ONLY)
-    return STATUS(fmu_set_time(inst, time));
-}
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) CALL(fmi2SetTime, ME_ONLY, fmu_set_time(inst, time))
 
-fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
-    BEGIN(fmi2SetContinuousStates, ME_ONLY)
-    return STATUS(fmu_set_continuous_states(inst, x, nx, "x"));
-}
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+    CALL(fmi2SetContinuousStates, ME_ONLY, fmu_set_continuous_states(inst, x, nx, "x"))
 
-fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
-    BEGIN(fmi2GetDerivatives, ME_ONLY)
-    return STATUS(fmu_get_state_derivatives(inst, derivatives, nx));
-}
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+    CALL(fmi2GetDerivatives, ME_ONLY, fmu_get_state_derivatives(inst, derivatives, nx))
 
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
-    BEGIN(fmi2GetEventIndicators, ME_ONLY)
-    (void)eventIndicators;
-    return STATUS(fmu_get_event_indicators(inst, ni, "ni"));
-}
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+    CALL(fmi2GetEventIndicators, ME_ONLY, fmu_get_event_indicators(inst, eventIndicators, ni, "ni"))
 
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
-    BEGIN(fmi2GetContinuousStates, ME_ONLY)
-    return STATUS(fmu_get_continuous_states(inst, x, nx, "x"));
-}
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+    CALL(fmi2GetContinuousStates, ME_ONLY, fmu_get_continuous_states(inst, x, nx, "x"))
 
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
-    BEGIN(fmi2GetNominalsOfContinuousStates, ME_ONLY)
-    return STATUS(fmu_get_state_nominals(inst, x_nominal, nx, "x_nominal"));
-}
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+    CALL(fmi2GetNominalsOfContinuousStates, ME_ONLY, fmu_get_state_nominals(inst, x_nominal, nx, "x_nominal"))
 
 /* ---- Co-Simulation ---- */
 
@@ -422,17 +374,18 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     return STATUS(fmu_do_step(inst, currentCommunicationPoint, communicationStepSize));
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c) {
-    BEGIN(fmi2CancelStep, CS_ONLY)
-    return STATUS(fmu_unsupported(inst, "canRunAsynchronuously is false: there is no step to cancel"));
-}
+fmi2Status fmi2CancelStep(fmi2Component c)
+    CALL(fmi2CancelStep, CS_ONLY, fmu_unsupported(inst, "canRunAsynchronuously is false: there is no step to cancel"))
 
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
-    BEGIN(fmi2GetStatus, CS_ONLY)
+/* a status this FMU does not have: the kind and the value do not matter */
+static FmuStatus no_status(FmuInstance *inst, fmi2StatusKind s, const void *value, const char *why) {
     (void)s;
     (void)value;
-    return STATUS(fmu_unsupported(inst, "fmi2GetStatus: steps never run asynchronously"));
+    return fmu_unsupported(inst, why);
 }
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+    CALL(fmi2GetStatus, CS_ONLY, no_status(inst, s, value, "fmi2GetStatus: steps never run asynchronously"))
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     BEGIN(fmi2GetRealStatus, CS_ONLY)
@@ -443,12 +396,8 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     return fmi2OK;
 }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
-    BEGIN(fmi2GetIntegerStatus, CS_ONLY)
-    (void)s;
-    (void)value;
-    return STATUS(fmu_unsupported(inst, "there is no Integer status"));
-}
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+    CALL(fmi2GetIntegerStatus, CS_ONLY, no_status(inst, s, value, "there is no Integer status"))
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     BEGIN(fmi2GetBooleanStatus, CS_ONLY)
@@ -459,9 +408,5 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     return fmi2OK;
 }
 
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
-    BEGIN(fmi2GetStringStatus, CS_ONLY)
-    (void)s;
-    (void)value;
-    return STATUS(fmu_unsupported(inst, "there is no String status"));
-}
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+    CALL(fmi2GetStringStatus, CS_ONLY, no_status(inst, s, value, "there is no String status"))

@@ -88,17 +88,17 @@
 #define BEGIN_MASK(function, mask, only) FMU_ENTER(instance, function, mask, only, fmi3Error)
 #define BEGIN(function, only) BEGIN_MASK(#function, MASK_##function, only)
 
+/* The body of an API function that is one expression of the core (FMU_CALL). */
+#define CALL(function, only, expression) FMU_CALL(instance, #function, MASK_##function, only, fmi3Status, expression)
+
 /* the core's status is an fmi3Status */
 FMU_STATUS_MATCHES(fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal);
 #define STATUS(core_call) ((fmi3Status)(core_call))
 
-static const FmuApi FMI3 = {
-    .step_state = "step mode",
-    .error_state = "the error state (call fmi3Reset or fmi3FreeInstance)",
-    .fmu_state = "FMUState",
-    .can_get_and_set = "canGetAndSetFMUState",
-    .names_state_not_settable = true,
-};
+/* FMI 3.0's words (FmuApi): the step-complete state, the error state, the FMU-state argument and
+ * its capability flag, whether a refused set names the state */
+static const FmuApi FMI3 = {"step mode", "the error state (call fmi3Reset or fmi3FreeInstance)",
+                            "FMUState", "canGetAndSetFMUState", true};
 
 static fmi3Status null_argument(FmuInstance *inst, const char *name) {
     fmu_given(inst, NULL, name);
@@ -126,10 +126,8 @@ static void fmi3_log_sink(void *env, const char *instance_name, FmuLogLevel leve
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
-                               const fmi3String categories[]) {
-    BEGIN(fmi3SetDebugLogging, 0)
-    return STATUS(fmu_set_debug_logging(inst, loggingOn, nCategories, categories));
-}
+                               const fmi3String categories[])
+    CALL(fmi3SetDebugLogging, 0, fmu_set_debug_logging(inst, loggingOn, nCategories, categories))
 
 /* Log through the importer's logger before an instance exists. */
 static void log_without_instance(fmi3InstanceEnvironment environment, fmi3LogMessageCallback log_message,
@@ -231,25 +229,14 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     return STATUS(setup == FMU_OK ? fmu_enter_initialization_mode(inst) : setup);
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    BEGIN(fmi3ExitInitializationMode, 0)
-    return STATUS(fmu_exit_initialization_mode(inst));
-}
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
+    CALL(fmi3ExitInitializationMode, 0, fmu_exit_initialization_mode(inst))
 
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) {
-    BEGIN(fmi3EnterEventMode, 0)
-    return STATUS(fmu_enter_event_mode(inst));
-}
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) CALL(fmi3EnterEventMode, 0, fmu_enter_event_mode(inst))
 
-fmi3Status fmi3Terminate(fmi3Instance instance) {
-    BEGIN(fmi3Terminate, 0)
-    return STATUS(fmu_terminate(inst));
-}
+fmi3Status fmi3Terminate(fmi3Instance instance) CALL(fmi3Terminate, 0, fmu_terminate(inst))
 
-fmi3Status fmi3Reset(fmi3Instance instance) {
-    BEGIN(fmi3Reset, 0)
-    return STATUS(fmu_reset(inst));
-}
+fmi3Status fmi3Reset(fmi3Instance instance) CALL(fmi3Reset, 0, fmu_reset(inst))
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
@@ -390,7 +377,8 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference valueR
         return fmi3Error;
     for (size_t k = 0; k < nValueReferences; k++)
         if (!fmu_real_acceptable(inst, variable_of(inst, valueReferences[k]), values[k])) return fmi3Error;
-    for (size_t k = 0; k < nValueReferences; k++) fmu_write_real(inst, variable_of(inst, valueReferences[k]), values[k]);
+    for (size_t k = 0; k < nValueReferences; k++)
+        fmu_write_real(inst, variable_of(inst, valueReferences[k]), values[k]);
     return STATUS(fmu_values_written(inst));
 }
 
@@ -633,37 +621,25 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 
 /* ---- FMU state (fmu_snapshot.c) ---- */
 
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    BEGIN(fmi3GetFMUState, 0)
-    return STATUS(fmu_get_fmu_state(inst, FMUState));
-}
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+    CALL(fmi3GetFMUState, 0, fmu_get_fmu_state(inst, FMUState))
 
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    BEGIN(fmi3SetFMUState, 0)
-    return STATUS(fmu_set_fmu_state(inst, FMUState));
-}
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
+    CALL(fmi3SetFMUState, 0, fmu_set_fmu_state(inst, FMUState))
 
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    BEGIN(fmi3FreeFMUState, 0)
-    return STATUS(fmu_free_fmu_state(inst, FMUState));
-}
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+    CALL(fmi3FreeFMUState, 0, fmu_free_fmu_state(inst, FMUState))
 
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
-    BEGIN(fmi3SerializedFMUStateSize, 0)
-    return STATUS(fmu_serialized_fmu_state_size(inst, FMUState, size));
-}
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
+    CALL(fmi3SerializedFMUStateSize, 0, fmu_serialized_fmu_state_size(inst, FMUState, size))
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
-                                 size_t size) {
-    BEGIN(fmi3SerializeFMUState, 0)
-    return STATUS(fmu_serialize_fmu_state(inst, FMUState, serializedState, size));
-}
+                                 size_t size)
+    CALL(fmi3SerializeFMUState, 0, fmu_serialize_fmu_state(inst, FMUState, serializedState, size))
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
-                                   fmi3FMUState *FMUState) {
-    BEGIN(fmi3DeserializeFMUState, 0)
-    return STATUS(fmu_deserialize_fmu_state(inst, serializedState, size, FMUState));
-}
+                                   fmi3FMUState *FMUState)
+    CALL(fmi3DeserializeFMUState, 0, fmu_deserialize_fmu_state(inst, serializedState, size, FMUState))
 
 /* ---- partial derivatives ---- */
 
@@ -738,54 +714,38 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
 
 /* ---- Model Exchange ---- */
 
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
-    BEGIN(fmi3EnterContinuousTimeMode, ME_ONLY)
-    return STATUS(fmu_enter_continuous_time_mode(inst));
-}
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
+    CALL(fmi3EnterContinuousTimeMode, ME_ONLY, fmu_enter_continuous_time_mode(inst))
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
-    BEGIN(fmi3CompletedIntegratorStep, ME_ONLY)
-    (void)noSetFMUStatePriorToCurrentPoint;
-    if (!enterEventMode) return null_argument(inst, "enterEventMode");
-    if (!terminateSimulation) return null_argument(inst, "terminateSimulation");
-    *enterEventMode = *terminateSimulation = fmi3False;
-    return fmi3OK;
-}
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+    CALL(fmi3CompletedIntegratorStep, ME_ONLY,
+         fmu_completed_integrator_step(inst, noSetFMUStatePriorToCurrentPoint, enterEventMode, terminateSimulation,
+                                       sizeof(fmi3Boolean)))
 
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-    BEGIN(fmi3SetTime, ME_ONLY)
-    return STATUS(fmu_set_time(inst, time));
-}
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) CALL(fmi3SetTime, ME_ONLY, fmu_set_time(inst, time))
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
-                                   size_t nContinuousStates) {
-    BEGIN(fmi3SetContinuousStates, ME_ONLY)
-    return STATUS(fmu_set_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"));
-}
+                                   size_t nContinuousStates)
+    CALL(fmi3SetContinuousStates, ME_ONLY,
+         fmu_set_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"))
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
-                                             size_t nContinuousStates) {
-    BEGIN(fmi3GetContinuousStateDerivatives, ME_ONLY)
-    return STATUS(fmu_get_state_derivatives(inst, derivatives, nContinuousStates));
-}
+                                             size_t nContinuousStates)
+    CALL(fmi3GetContinuousStateDerivatives, ME_ONLY, fmu_get_state_derivatives(inst, derivatives, nContinuousStates))
 
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
-    BEGIN(fmi3GetEventIndicators, ME_ONLY)
-    (void)eventIndicators;
-    return STATUS(fmu_get_event_indicators(inst, nEventIndicators, "nEventIndicators"));
-}
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+    CALL(fmi3GetEventIndicators, ME_ONLY,
+         fmu_get_event_indicators(inst, eventIndicators, nEventIndicators, "nEventIndicators"))
 
-fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
-    BEGIN(fmi3GetContinuousStates, ME_ONLY)
-    return STATUS(fmu_get_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"));
-}
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
+    CALL(fmi3GetContinuousStates, ME_ONLY,
+         fmu_get_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"))
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
-                                             size_t nContinuousStates) {
-    BEGIN(fmi3GetNominalsOfContinuousStates, ME_ONLY)
-    return STATUS(fmu_get_state_nominals(inst, nominals, nContinuousStates, "nominals"));
-}
+                                             size_t nContinuousStates)
+    CALL(fmi3GetNominalsOfContinuousStates, ME_ONLY,
+         fmu_get_state_nominals(inst, nominals, nContinuousStates, "nominals"))
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
     BEGIN(fmi3GetNumberOfEventIndicators, ME_ONLY)
@@ -803,10 +763,7 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nConti
 
 /* ---- Co-Simulation ---- */
 
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
-    BEGIN(fmi3EnterStepMode, CS_ONLY)
-    return STATUS(fmu_enter_step_mode(inst));
-}
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) CALL(fmi3EnterStepMode, CS_ONLY, fmu_enter_step_mode(inst))
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                     size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],

@@ -32,6 +32,11 @@ typedef enum { FMU_OK, FMU_WARNING, FMU_DISCARD, FMU_FAILED, FMU_FATAL_STATUS } 
     inst->call = (function);                                                                       \
     if (!fmu_call_allowed(inst, mask, only)) return refused;
 
+/* The body of an API function that is one expression of the core, for a layer whose
+ * status type is Status: enter (FMU_ENTER), then return the expression's status. */
+#define FMU_CALL(handle, function, mask, only, Status, expression)                                  \
+    { FMU_ENTER(handle, function, mask, only, (Status)FMU_FAILED) return (Status)(expression); }
+
 /* ---- refusals (fmu_life_cycle.c) ---- */
 
 /* A failure of the model: the simulation cannot go on with this instance (error state). */
@@ -172,8 +177,15 @@ static inline FmuStatus fmu_get_state_derivatives(FmuInstance *instance, double 
 FmuStatus fmu_get_continuous_states(FmuInstance *instance, double *x, size_t n, const char *what);
 FmuStatus fmu_get_state_nominals(FmuInstance *instance, double *x, size_t n, const char *what);
 
-/* The models have no event indicators: only n = 0 (named `what`) is accepted. */
-FmuStatus fmu_get_event_indicators(FmuInstance *instance, size_t n, const char *what);
+/* The end of an integrator step: no event to enter, never a request to stop. Both flags
+ * (FMI Booleans of flag_size bytes, false when all bytes are zero: fmi2Boolean is an int,
+ * fmi3Boolean a bool) must be given; they are cleared. */
+FmuStatus fmu_completed_integrator_step(FmuInstance *instance, bool no_set_state_prior, void *enter_event_mode,
+                                        void *terminate_simulation, size_t flag_size);
+
+/* The models have no event indicators: only n = 0 (named `what`) is accepted, and nothing
+ * is written into indicators. */
+FmuStatus fmu_get_event_indicators(FmuInstance *instance, double *indicators, size_t n, const char *what);
 
 /* ---- Co-Simulation (fmu_co_simulation.c) ---- */
 

@@ -104,9 +104,9 @@ bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInsta
 /* Optional (FMU_MODEL_HAS_DIRECTIONAL_DERIVATIVE). Directional derivative of the
  * calculated variables along `seed` (indexed like values->real, non-zero only at
  * continuous states and inputs): write the tangent of every calculated Real variable
- * (without outputs: at least of the state derivatives) into `tangent` at the same index. The values are up to date (model_calculate has run
- * on them, with the same `outputs`). Called only when the model description declares
- * providesDirectionalDerivative. */
+ * (without outputs: at least of the state derivatives) into `tangent` at the same index.
+ * The values are up to date (model_calculate has run on them, with the same `outputs`).
+ * Called only when the model description declares providesDirectionalDerivative. */
 bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
                                   double *tangent, bool outputs, FmuInstance *log);
 

@@ -1,6 +1,7 @@
 /* Model Exchange: the time and the continuous-state vectors an integrator outside the FMU
  * sets and reads, each checked for its size, NULL and finiteness. */
 #include <math.h>
+#include <string.h>
 
 #include "fmu_core.h"
 
@@ -68,7 +69,19 @@ FmuStatus fmu_get_state_nominals(FmuInstance *inst, double *x, size_t n, const c
     return FMU_OK;
 }
 
-FmuStatus fmu_get_event_indicators(FmuInstance *inst, size_t n, const char *what) {
+FmuStatus fmu_completed_integrator_step(FmuInstance *inst, bool no_set_state_prior, void *enter_event_mode,
+                                        void *terminate_simulation, size_t flag_size) {
+    (void)no_set_state_prior;   /* nothing is kept for a later fmiXSetFMUState to need */
+    if (!fmu_given(inst, enter_event_mode, "enterEventMode") ||
+        !fmu_given(inst, terminate_simulation, "terminateSimulation"))
+        return FMU_FAILED;
+    memset(enter_event_mode, 0, flag_size);
+    memset(terminate_simulation, 0, flag_size);
+    return FMU_OK;
+}
+
+FmuStatus fmu_get_event_indicators(FmuInstance *inst, double *indicators, size_t n, const char *what) {
+    (void)indicators;
     if (n == 0) return FMU_OK;
     fmu_log(inst, FMU_LOG_ERROR, "%s = %zu, but this model has no event indicators", what, n);
     return FMU_FAILED;
