@@ -54,7 +54,7 @@ FmuInstance *fmu_instance_new(const char *name, bool co_simulation, const FmuApi
     inst->co_simulation = co_simulation;
     inst->log_sink = sink;
     inst->logging_on = logging_on;
-    /* every declared category is on until the importer chooses (FMI 2.0 2.1.5, FMI 3.0 2.3.1) */
+    /* every declared category is on until the importer chooses (FMI 2.0, 2.1.5) */
     inst->log_categories = info->n_log_categories >= 32 ? ~0u : (1u << info->n_log_categories) - 1u;
 
     size_t name_length = strlen(name);

@@ -47,8 +47,8 @@ static const char *variability_name(FmuVariability variability) {
     return names[variability];
 }
 
-/* The FMI 2.0 (3.2.3, 4.2.4) and FMI 3.0 (2.3) rules. A parameter always has a start
- * value: codegen gives a parameter without `initial` FMI's default, exact. */
+/* The rules of the FMI 2.0 (3.2.3, 4.2.4) and FMI 3.0 state tables. A parameter always
+ * has a start value: codegen gives a parameter without `initial` FMI's default, exact. */
 static bool may_write(const FmuInstance *inst, const FmuVariable *v) {
     const bool input = v->causality == FMU_INPUT;
     const bool has_start = v->initial == FMU_EXACT || v->initial == FMU_APPROX || input;

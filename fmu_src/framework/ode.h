@@ -3,7 +3,7 @@
  *
  * Two integrators: ode_explicit.h (Dormand-Prince 5(4), the default: a one-step method
  * that restarts for free) and ode_cvode.h (SUNDIALS CVODE with BDF, for stiff parameter
- * sets). The framework (fmu_instance.c) owns one of each per Co-Simulation instance and
+ * sets). The framework (fmu_integration.c) owns one of each per Co-Simulation instance and
  * calls the one the `integrator` parameter selects. */
 #ifndef ODE_H
 #define ODE_H
