@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Co-simulate the closed loop described by an SSP file (default dist/CartPoleLoop.ssp,
-built from examples/cosim/SystemStructure.ssd by examples/cosim/ssp.py) with a small
+built from fmu_src/loops/CartPoleLoop.ssd by tools/ssp.py) with a small
 fixed-step master on FMPy's FMU2Slave API, with libcosim, with Ecos or with an installed OMSimulator.
 
     python examples/cosim.py [--ssp dist/CartPoleLoop.ssp] [--stop-time 10] [--step 0.01]
@@ -45,30 +45,26 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from ctypes import byref
 from pathlib import Path
 
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE / "cosim"))
+sys.path.insert(0, str(HERE / "cosim"))   # the other engines' runners
+sys.path.insert(0, str(ROOT / "tools"))   # the SSP format, the loops, the FMI callbacks
+from fmi_logging import MessageLog, callbacks  # noqa: E402
+from loops import CARTPOLE_LOOP  # noqa: E402
 from ssp import SspError, build_ssp, convert, load_ssp, result_dtype  # noqa: E402
+from upright import CATCH_ANGLE, CATCH_RATE, upright, wrap  # noqa: E402,F401 (CATCH_*, wrap: part of the API)
 
 DEFAULT_SSP = ROOT / "dist" / "CartPoleLoop.ssp"
 COUPLINGS = ("gauss-seidel", "jacobi")
 NANO = 1_000_000_000
-CATCH_ANGLE = 0.02      # rad: |wrap(q2)| below this counts as upright
-CATCH_RATE = 0.05       # rad/s: |qd2| below this counts as still
 
 
 class CoSimulationError(RuntimeError):
     """An FMU refused a call during the co-simulation; the message carries its log."""
-
-
-def wrap(angle):
-    """Wrap angles into [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi
 
 
 def time_grid(t0: float, step: float, steps: int) -> np.ndarray:
@@ -85,10 +81,10 @@ def time_grid(t0: float, step: float, steps: int) -> np.ndarray:
 def catch_time(result: np.ndarray, prefix: str = "plant.") -> float | None:
     """The first time from which |wrap(q2)| < 0.02 rad and |qd2| < 0.05 rad/s hold to
     the end of the result; None when they do not hold at the last row."""
-    upright = (np.abs(wrap(result[prefix + "q2"])) < CATCH_ANGLE) & (np.abs(result[prefix + "qd2"]) < CATCH_RATE)
-    if not upright[-1]:
+    held = upright(result[prefix + "q2"], result[prefix + "qd2"])
+    if not held[-1]:
         return None
-    outside = np.flatnonzero(~upright)
+    outside = np.flatnonzero(~held)
     return float(result["time"][0 if outside.size == 0 else outside[-1] + 1])
 
 
@@ -97,11 +93,10 @@ def ensure_ssp(ssp: Path | str | None) -> Path:
     when missing or older than its inputs)."""
     if ssp is not None:
         return Path(ssp)
-    sources = [HERE / "cosim" / "SystemStructure.ssd", ROOT / "dist" / "CartPole.fmu",
-               ROOT / "dist" / "CartPoleController.fmu"]
+    sources = CARTPOLE_LOOP.inputs(ROOT / "dist")
     if not DEFAULT_SSP.exists() or any(s.exists() and s.stat().st_mtime > DEFAULT_SSP.stat().st_mtime
                                        for s in sources):
-        build_ssp(ROOT / "dist")
+        build_ssp(CARTPOLE_LOOP, ROOT / "dist")
     return DEFAULT_SSP
 
 
@@ -115,16 +110,6 @@ def parse_start(items: list[str]) -> dict[str, str]:
     return values
 
 
-class _Log:
-    """Collects FMU log messages, so that a refused call can say why."""
-
-    def __init__(self):
-        self.messages: list[str] = []
-
-    def __call__(self, component, instance_name, status, category, message):
-        self.messages.append(f"[{instance_name.decode()}] {message.decode()}")
-
-
 class FmpyMaster:
     """A fixed-step master for the system of an SSP, on FMPy's FMU2Slave. The FMUs are
     instantiated once; every run() resets them, so one master serves many runs."""
@@ -135,8 +120,8 @@ class FmpyMaster:
         self.ssp = ensure_ssp(ssp)
         self.description = load_ssp(self.ssp)
         self.dtype = result_dtype(self.description)
-        self.log = _Log()
-        self._callbacks = self._make_callbacks()
+        self.log = MessageLog(name_instances=True)   # one log for all FMUs: a refused call says why
+        self._callbacks = callbacks(self.log)
         self.fmus = {}
         for component in self.description.components.values():
             unzipdir = extract(str(component.fmu), unzipdir=str(component.fmu.parent / "unzipped"))
@@ -145,19 +130,6 @@ class FmpyMaster:
         self.runs = 0
 
     # ---- setup ----
-
-    def _make_callbacks(self):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                               fmi2CallbackLoggerTYPE)
-        from fmpy.logging import addLoggerProxy
-
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self.log)
-        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(callbacks))
-        return callbacks
 
     def _instantiate(self, component, unzipdir):
         from fmpy.fmi2 import FMU2Slave

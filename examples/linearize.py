@@ -33,12 +33,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from ctypes import byref
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+from fmi_logging import MessageLog  # noqa: E402  (the FMI callbacks: tools/fmi_logging.py)
+from fmi_logging import callbacks as fmi_callbacks  # noqa: E402
 STATES = ("q1", "q2", "qd1", "qd2")
 INPUTS = ("tau1", "tau2")
 OUTPUTS = ("q1", "q2", "qd1", "qd2", "E", "tip_x", "tip_y")
@@ -48,29 +50,6 @@ WEIGHTS = ("Q_q1", "Q_q2", "Q_qd1", "Q_qd2", "R_tau1")
 
 class LinearizationError(RuntimeError):
     """An FMU refused the operating point or a call; the message says which and why."""
-
-
-class _Log:
-    def __init__(self):
-        self.messages: list[str] = []
-
-    def __call__(self, component, instance_name, status, category, message):
-        self.messages.append(message.decode(errors="replace"))
-
-
-def _callbacks(log: "_Log"):
-    """FMI callbacks whose logger records into `log` (keep them alive as long as the instance)."""
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE)
-    from fmpy.logging import addLoggerProxy
-
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(log)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))      # formats the FMU's printf-style messages
-    return callbacks
 
 
 def _call(log, what, function, *args):
@@ -102,8 +81,8 @@ def linearize(fmu_path: Path | str = ROOT / "dist" / "CartPole.fmu", start: dict
     point = {"q1": 0.0, "q2": 0.0, "qd1": 0.0, "qd2": 0.0, "tau1": 0.0, "tau2": 0.0}
     point.update({k: float(v) for k, v in (start or {}).items()})
 
-    log = _Log()
-    callbacks = _callbacks(log)
+    log = MessageLog()
+    callbacks = fmi_callbacks(log)
     unzipdir = extract(str(fmu_path))
     fmu = FMU2Model(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
                     instanceName="linearize")
@@ -152,8 +131,8 @@ def controller_design(controller_fmu: Path | str, parameters: dict, weights: dic
             raise LinearizationError(f"--weight {name}: expected one of {', '.join(WEIGHTS)}")
         chosen[name] = float(value)
 
-    log = _Log()
-    callbacks = _callbacks(log)
+    log = MessageLog()
+    callbacks = fmi_callbacks(log)
     fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(controller_fmu)),
                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName="design")
     fmu.instantiate(loggingOn=False, callbacks=callbacks)

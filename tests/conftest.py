@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from ctypes import byref
 from pathlib import Path
 
 import pytest
@@ -23,6 +22,7 @@ CONTROLLER_FMU = DIST / "CartPoleController.fmu"
 TEST_LIBRARY = ROOT / "build" / (DIST.name if SANITIZED else "") / "test" / "libmechanics.so"
 
 sys.path.insert(0, str(Path(__file__).parent))
+sys.path.insert(0, str(ROOT / "tools"))    # the build's modules (buildconfig, fmu_build, ...), fmi_logging
 
 # builds of copies of the tree (test_interface's rebuild) reuse this tree's SUNDIALS cross build
 os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
@@ -81,17 +81,25 @@ class LogCapture:
 def capturing_callbacks(logger: "LogCapture"):
     """FMI callbacks whose logger records into `logger`. FMPy's C proxy formats the
     variadic message (the FMU passes it as "%s", message) before Python sees it."""
-    from fmpy import calloc, free
-    from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                           fmi2CallbackLoggerTYPE)
-    from fmpy.logging import addLoggerProxy
+    import fmi_logging
 
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    addLoggerProxy(byref(callbacks))
-    return callbacks
+    return fmi_logging.callbacks(logger)
+
+
+_build_module = None
+
+
+def build_module():
+    """build.py as a module, loaded once: its MODELS and configure() (tools/buildconfig.py), for
+    tests that build variants of the FMUs or call the build's steps themselves."""
+    global _build_module
+    if _build_module is None:
+        import importlib.util
+        spec = importlib.util.spec_from_file_location("build_under_test", ROOT / "build.py")
+        _build_module = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = _build_module  # dataclasses look their module up
+        spec.loader.exec_module(_build_module)
+    return _build_module
 
 
 def instantiate(kind: str, md, unzipdir: str, name: str = "instance", logger: LogCapture | None = None):

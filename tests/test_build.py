@@ -8,7 +8,9 @@ import sys
 
 import pytest
 
-from conftest import ROOT
+import buildcache
+from buildconfig import BuildError
+from conftest import ROOT, build_module
 
 
 def run_build(**env):
@@ -36,15 +38,11 @@ def test_broken_compiler_stops_the_build(tmp_path, fmu_path):
     assert fmu_path.read_bytes() == before           # the packaged FMU is untouched
 
 
-# ---- rebuild only what changed (tools/buildcache.py, build.run) ----
+# ---- rebuild only what changed (tools/buildcache.py, BuildConfig.run) ----
 
 def _load_build():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("build_under_test", ROOT / "build.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
+    """The build's configuration: its run() is what these tests exercise."""
+    return build_module().configure()
 
 
 def _tiny_project(tmp_path):
@@ -82,9 +80,9 @@ def test_a_failed_compile_leaves_no_key(tmp_path):
     cmd = ["cc", "-shared", "-fPIC", *args]
     assert build.run(cmd) is True
     (tmp_path / "lib.c").write_text("this is not C\n")
-    with pytest.raises(build.BuildError):
+    with pytest.raises(BuildError):
         build.run(cmd)
-    assert not build.buildcache.key_file(out).exists()
+    assert not buildcache.key_file(out).exists()
     (tmp_path / "lib.c").write_text("int answer(void) { return 1; }\n")
     assert build.run(cmd) is True
 
@@ -100,10 +98,10 @@ def test_key_includes_the_compiler_version(tmp_path):
     cmd = [str(compiler), "-shared", "-fPIC", *args]
     version.write_text("mycc 1.0\n")
     assert build.run(cmd) is True
-    build.buildcache._versions.clear()
+    buildcache._versions.clear()
     assert build.run(cmd) is False
     version.write_text("mycc 2.0\n")
-    build.buildcache._versions.clear()
+    buildcache._versions.clear()
     assert build.run(cmd) is True
 
 

@@ -20,11 +20,13 @@ from fmpy.fmi1 import FMICallException
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
 sys.path.insert(0, str(ROOT / "examples" / "cosim"))
+sys.path.insert(0, str(ROOT / "tools"))
 import cosim  # noqa: E402  examples/cosim.py
 import ecos_runner  # noqa: E402
 import libcosim_runner  # noqa: E402
 import omsimulator_runner  # noqa: E402
-import ssp as sspmod  # noqa: E402
+import ssp as sspmod  # noqa: E402  tools/ssp.py
+from loops import CARTPOLE_LOOP  # noqa: E402  tools/loops.py
 
 STEP = 0.01
 U_MAX = 20.0
@@ -36,8 +38,8 @@ PLANT_PARAMETERS = ("m2", "l", "fp", "fa")
 
 @pytest.fixture(scope="session")
 def ssp_path(fmu_path, controller_fmu_path) -> Path:
-    """dist/CartPoleLoop.ssp, built afresh from dist/*.fmu and examples/cosim/SystemStructure.ssd."""
-    return sspmod.build_ssp(ROOT / "dist")
+    """dist/CartPoleLoop.ssp, built afresh from dist/*.fmu and fmu_src/loops/CartPoleLoop.ssd."""
+    return sspmod.build_ssp(CARTPOLE_LOOP, ROOT / "dist")
 
 
 @pytest.fixture(scope="session")
@@ -522,7 +524,7 @@ def test_missing_fmu_is_refused_clearly(ssp_path, tmp_path):
 
 def test_build_ssp_without_fmus_names_them(tmp_path):
     with pytest.raises(sspmod.SspError, match=r"CartPole\.fmu.*not found"):
-        sspmod.build_ssp(tmp_path)
+        sspmod.build_ssp(CARTPOLE_LOOP, tmp_path)
 
 
 def test_build_ssp_is_reproducible(ssp_path, tmp_path):
@@ -530,14 +532,14 @@ def test_build_ssp_is_reproducible(ssp_path, tmp_path):
     import zipfile
     for name in ("CartPole.fmu", "CartPoleController.fmu"):
         shutil.copy(ROOT / "dist" / name, tmp_path / name)
-    first = sspmod.build_ssp(tmp_path).read_bytes()
-    again = sspmod.build_ssp(tmp_path)
+    first = sspmod.build_ssp(CARTPOLE_LOOP, tmp_path).read_bytes()
+    again = sspmod.build_ssp(CARTPOLE_LOOP, tmp_path)
     assert again == tmp_path / "CartPoleLoop.ssp" and again.read_bytes() == first
     with zipfile.ZipFile(again) as z:
         assert sorted(z.namelist()) == ["SystemStructure.ssd", "resources/CartPole.fmu",
                                         "resources/CartPoleController.fmu"]
         assert z.read("resources/CartPole.fmu") == (tmp_path / "CartPole.fmu").read_bytes()
-        assert z.read("SystemStructure.ssd") == sspmod.SSD_SOURCE.read_bytes()
+        assert z.read("SystemStructure.ssd") == CARTPOLE_LOOP.ssd.read_bytes()
 
 
 def test_ssp_describes_the_loop(ssp_path):

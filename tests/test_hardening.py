@@ -11,7 +11,6 @@ are the ASan + UBSan ones; valgrind and TSan then run in the plain suite only.""
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import shutil
@@ -20,28 +19,26 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import DIST, ROOT, SANITIZED
+from conftest import DIST, ROOT, SANITIZED, build_module
 
 GROUPS = ["lifecycle", "instances", "cycles", "states", "inputs", "threads", "soak"]
 SOAK_STEPS = 100_000 if SANITIZED else 1_000_000   # about 5 s under ASan, 30 s plain
 VARIANT = "thread" if DIST.name == "tsan" else "address"
 
 
-def _load_build():
-    spec = importlib.util.spec_from_file_location("cartpole_build", ROOT / "build.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-build = _load_build()
+build = build_module()
 hardening = build.hardening
 
 
 @pytest.fixture(scope="session")
-def toolchain():
-    return build.compiler(), build.fmi_headers()
+def config():
+    """The build's configuration (tools/buildconfig.py): compiler, FMI headers, models."""
+    return build.configure()
+
+
+@pytest.fixture(scope="session")
+def toolchain(config):
+    return config.cc, config.fmi_include
 
 
 def _stale(binary: Path, *sources: Path) -> bool:
@@ -49,14 +46,13 @@ def _stale(binary: Path, *sources: Path) -> bool:
 
 
 @pytest.fixture(scope="session")
-def driver(toolchain, fmu_path) -> Path:
+def driver(config, fmu_path) -> Path:
     """The driver of the build under test (rebuilt when its source is newer)."""
-    cc, fmi_include = toolchain
     root = ROOT / "build" / (DIST.name if SANITIZED else "")
     binary = root / "test" / "fmu_driver"
     if _stale(binary, hardening.DRIVER_SOURCE):
         extra = hardening.VARIANTS[VARIANT][1] if SANITIZED else []
-        hardening.build_driver(build, cc, fmi_include, extra=extra, build_root=root)
+        hardening.build_driver(config.variant(build_dir=root), extra=extra)
     return binary
 
 
@@ -149,9 +145,8 @@ def test_threads_under_thread_sanitizer(tsan_build):
 
 
 @pytest.fixture(scope="session")
-def replay_binary(toolchain) -> Path:
-    cc, _ = toolchain
-    return hardening.build_replay(build, cc)
+def replay_binary(config) -> Path:
+    return hardening.build_replay(config)
 
 
 def test_fuzz_corpus_and_regressions_replay(replay_binary):
@@ -166,12 +161,12 @@ def test_fuzz_corpus_and_regressions_replay(replay_binary):
     assert f"replayed {len(regressions) + len(seeds)} inputs" in text, text
 
 
-def test_fuzzer_runs(toolchain, tmp_path):
+def test_fuzzer_runs(config, tmp_path):
     """A short libFuzzer run (the 60 s one is in scripts/test-sanitize.sh)."""
     if hardening.clang() is None:
         pytest.skip("clang is not installed (scripts/test-sanitize.sh installs clang and libclang-rt-*-dev "
                     "and fuzzes for 60 s)")
-    binary = hardening.build_fuzzer(build)
+    binary = hardening.build_fuzzer(config)
     out = subprocess.run([str(binary), "-runs=3000", f"-timeout={hardening.FUZZ_TIMEOUT_SECONDS}",
                           f"-max_len={hardening.FUZZ_MAX_LEN}", f"-artifact_prefix={tmp_path}/", str(tmp_path),
                           str(hardening.FUZZ_CORPUS)], capture_output=True, text=True, timeout=600,

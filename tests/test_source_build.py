@@ -49,12 +49,8 @@ def _rebuild(fmu: Path, work: Path) -> Path:
     build.mkdir()
     # -Werror with FMPy's all_warnings (-Wall -Wextra -Wpedantic): the sources build clean as C99
     build_platform_binary(unzipdir, build_dir=build, all_warnings=True, cmake_options={"CMAKE_C_FLAGS": "-Werror"})
-    out = work / fmu.name
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
-        for path in sorted(unzipdir.rglob("*")):
-            if path.is_file():
-                z.write(path, path.relative_to(unzipdir).as_posix())
-    return out
+    from archive import folder_entries, write_zip  # tools/archive.py: the build's one zip writer
+    return write_zip(work / fmu.name, folder_entries(unzipdir))
 
 
 @pytest.fixture(scope="module")

@@ -474,16 +474,11 @@ def gated_variant(tmp_path_factory):
     """(model description, extracted folder) of CartPole built with every optional capability off,
     in build/gated-capabilities/ (tools/buildcache.py rebuilds it only when its inputs change)."""
     import dataclasses
-    import importlib.util
     import re
-    import sys
 
-    from conftest import ROOT
+    import fmu_build
+    from conftest import ROOT, build_module
     from fmpy import extract, read_model_description
-    spec = importlib.util.spec_from_file_location("cartpole_build_gated", ROOT / "build.py")
-    build = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = build  # dataclasses look their module up
-    spec.loader.exec_module(build)
 
     work = ROOT / "build" / "gated-capabilities"
     work.mkdir(parents=True, exist_ok=True)
@@ -493,10 +488,10 @@ def gated_variant(tmp_path_factory):
         assert n == 2, f"{capability}: expected on ModelExchange and CoSimulation, replaced {n}"
     xml = work / "modelDescription.xml"
     xml.write_text(text)
-    model = dataclasses.replace(next(m for m in build.MODELS if m.identifier == "CartPole"), xml=xml)
-    parsed, binary, sources, gen_dir = build.compile_model(model, build.compiler(), build.fmi_headers(),
-                                                           build_root=work / "build")
-    fmu = build.write_fmu(model, parsed, binary, sources, gen_dir, dist=work / "dist")
+    config = build_module().configure().variant(build_dir=work / "build", dist=work / "dist")
+    model = dataclasses.replace(config.model("CartPole"), xml=xml)
+    parsed, binary, sources, gen_dir = fmu_build.compile_model(config, model)
+    fmu = fmu_build.write_fmu(config, model, parsed, binary, sources, gen_dir)
     md = read_model_description(str(fmu))
     return md, extract(str(fmu), unzipdir=str(tmp_path_factory.mktemp("gated")))
 

@@ -14,8 +14,8 @@ compiler flags), and measures, in one run so that ratios hold on a noisy machine
                   share of it spent inside FMU calls (every FMI function of the instance
                   wrapped with a timer; the ctypes call's own cost is measured on a
                   trivial FMI call and reported apart)
-  sweep           simulations per second of examples/sweep.py, serial and on a
-                  LocalCluster of 2 worker processes
+  sweep           simulations per second of the parameter sweep of examples/sweep.py
+                  (tools/sweep_core.py), serial and on a LocalCluster of 2 worker processes
 
     --json [PATH]      the results as JSON (stdout, or PATH); always in build/bench/results.json
     --update-readme    rewrite README.md between <!-- bench:begin --> and <!-- bench:end -->
@@ -38,7 +38,12 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from types import ModuleType
+from typing import Callable
+
+import codegen
+import portability
+import toolchain
+from buildconfig import BuildConfig, BuildError
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH_SRC = ROOT / "bench"
@@ -67,21 +72,20 @@ def say(message: str) -> None:
 # ---------------------------------------------------------------------------
 
 
-def compile_bench(build: ModuleType) -> Path:
+def compile_bench(config: BuildConfig) -> Path:
     """bench/bench.c + bench/closed_form.c + the CartPole FMU's sources, with the flags of
     the shipped binary (CVODE linked in)."""
-    import codegen
-
-    model = build.MODELS[0]
+    model = config.model("CartPole")
     gen_dir = OUT / "gen"
     parsed = codegen.generate(model.xml, gen_dir)
-    sources = build.portability.binary_sources(build.model_sources(model, parsed, gen_dir), model.needs_cvode)
-    sundials_include, archives = build.sundials()
-    includes = [f"-I{d}" for d in [BENCH_SRC, gen_dir, *model.source_dirs, build.fmi_headers()]]
+    sources = portability.binary_sources(portability.model_sources(config, model, parsed.source_files, gen_dir),
+                                         model.needs_cvode)
+    sundials_include, archives = toolchain.sundials()
+    includes = [f"-I{d}" for d in [BENCH_SRC, gen_dir, *model.source_dirs, config.fmi_include]]
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
     exe = OUT / "bench"
-    cmd = [build.compiler(), *build.CFLAGS, *includes, str(BENCH_SRC / "bench.c"), str(BENCH_SRC / "closed_form.c"),
+    cmd = [config.cc, *config.cflags, *includes, str(BENCH_SRC / "bench.c"), str(BENCH_SRC / "closed_form.c"),
            *map(str, sources), "-o", str(exe), *map(str, archives), "-lm"]
     subprocess.run(cmd, check=True, cwd=ROOT)
     say(f"compiled {exe.relative_to(ROOT)} from bench/ and {len(sources)} FMU sources")
@@ -249,9 +253,9 @@ _pool_simulator = None
 
 def _pool_init(plant_fmu: str, controller_fmu: str) -> None:
     global _pool_simulator
-    import sweep
+    import sweep_core
 
-    _pool_simulator = sweep.Simulator(plant_fmu, controller_fmu)
+    _pool_simulator = sweep_core.Simulator(plant_fmu, controller_fmu)
 
 
 def _pool_run(cases: list, settings) -> list:
@@ -274,8 +278,7 @@ def sweep_throughput(cases_count: int, workers: int = 2, rounds: int = 3) -> dic
         return None
     import multiprocessing
 
-    sys.path.insert(0, str(ROOT / "examples"))
-    import sweep
+    import sweep_core as sweep
     from distributed import Client, LocalCluster
 
     axes = {"m2": list(_linspace(0.2, 1.4, max(1, cases_count // 5))), "l": list(_linspace(0.3, 1.2, 5))}
@@ -338,7 +341,7 @@ def _same_row(a: dict, b: dict) -> bool:
 # ---------------------------------------------------------------------------
 
 
-def machine(build: ModuleType) -> dict:
+def machine(config: BuildConfig) -> dict:
     cpu = "unknown"
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -347,7 +350,7 @@ def machine(build: ModuleType) -> dict:
                 break
     except OSError:
         pass
-    cc = subprocess.run([build.compiler(), "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    cc = subprocess.run([config.cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     versions = {}
     for package in ("fmpy", "numpy", "dask", "distributed"):
         try:
@@ -357,7 +360,7 @@ def machine(build: ModuleType) -> dict:
         except Exception:
             pass
     return {"cpu": cpu, "cores": os.cpu_count(), "load_average": os.getloadavg()[0], "compiler": cc,
-            "cflags": " ".join(build.CFLAGS),
+            "cflags": " ".join(config.cflags),
             "python": platform.python_version(), "kernel": platform.release(), "packages": versions,
             "date": time.strftime("%Y-%m-%d")}
 
@@ -474,7 +477,9 @@ def update_readme(table: str) -> None:
     say(f"updated {README.relative_to(ROOT)}")
 
 
-def main(argv: list[str], build: ModuleType) -> int:
+def main(argv: list[str], build_all: Callable[[], int], configure: Callable[[], BuildConfig]) -> int:
+    """The benchmarks: `build_all()` first (build.py's whole build, 0 when it succeeded), then the
+    measurements with `configure()`, the build's configuration."""
     parser = argparse.ArgumentParser(prog="build.py bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", nargs="?", const="-", metavar="PATH", help="write the results as JSON")
@@ -485,21 +490,22 @@ def main(argv: list[str], build: ModuleType) -> int:
     args = parser.parse_args(argv)
 
     with contextlib.redirect_stdout(sys.stderr):   # stdout is for the table or the JSON
-        if build.main([]) != 0:
+        if build_all() != 0:
             return 1
     OUT.mkdir(parents=True, exist_ok=True)
     try:
-        exe = compile_bench(build)
-    except (build.BuildError, subprocess.CalledProcessError) as e:
+        config = configure()
+        exe = compile_bench(config)
+    except (BuildError, subprocess.CalledProcessError) as e:
         print(f"[bench] error: {e}", file=sys.stderr)
         return 1
     repeats = 5 if args.quick else 21
     say("C benchmark: derivatives, co-simulation, RK4")
-    results = {"machine": machine(build), "c": run_bench(exe, repeats)}
+    results = {"machine": machine(config), "c": run_bench(exe, repeats)}
     say("callgrind: instructions per call")
     results["callgrind"] = count_instructions(exe)
     say("FMPy end to end")
-    results["fmpy"] = fmpy_end_to_end(build.DIST / "CartPole.fmu", 1 if args.quick else 3)
+    results["fmpy"] = fmpy_end_to_end(config.dist / "CartPole.fmu", 1 if args.quick else 3)
     say("sweep throughput")
     results["sweep"] = sweep_throughput(8 if args.quick else args.sweep_cases, rounds=1 if args.quick else args.sweep_rounds)
 

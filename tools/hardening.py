@@ -1,4 +1,5 @@
-"""Hardened builds and robustness tools of the FMUs (issue 7), called by build.py.
+"""Hardened builds and robustness tools of the FMUs (issue 7), called by build.py with its
+BuildConfig (tools/buildconfig.py).
 
     python build.py                     also builds build/test/fmu_driver (tests/c/fmu_driver.c)
     python build.py --sanitize          dist/sanitize/*.fmu with ASan + UBSan (and a sanitized
@@ -26,7 +27,13 @@ import shutil
 import subprocess
 import time
 from pathlib import Path
-from types import ModuleType
+
+import codegen
+import fmu_build
+import portability
+import ssp
+import toolchain
+from buildconfig import BuildConfig, BuildError
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"
@@ -64,10 +71,10 @@ def requested(args: argparse.Namespace) -> bool:
     return args.target == "fuzz" or args.sanitize is not None
 
 
-def main(args: argparse.Namespace, build: ModuleType, cc: str, fmi_include: Path) -> int:
+def main(args: argparse.Namespace, config: BuildConfig) -> int:
     if args.target == "fuzz":
-        return fuzz(build, cc, args.seconds, args.integrator)
-    build_variant(build, args.sanitize, cc, fmi_include)
+        return fuzz(config, args.seconds, args.integrator)
+    build_variant(config, args.sanitize)
     return 0
 
 
@@ -91,68 +98,51 @@ def runtime_sonames(cc: str, libraries: list[str]) -> set[str]:
     return names
 
 
-def sanitize_cflags(build: ModuleType, kind: str) -> list[str]:
-    return [f for f in build.CFLAGS if not f.startswith("-O")] + VARIANTS[kind][1]
+def sanitize_cflags(config: BuildConfig, kind: str) -> tuple[str, ...]:
+    return (*(f for f in config.cflags if not f.startswith("-O")), *VARIANTS[kind][1])
 
 
-def build_variant(build: ModuleType, kind: str, cc: str, fmi_include: Path) -> Path:
-    """The FMUs, the test library and the driver, all compiled with the sanitizers of `kind`."""
+def build_variant(config: BuildConfig, kind: str) -> Path:
+    """The FMUs (FMI 2.0, and FMI 3.0 for linux64), the closed loops, the test library and the
+    driver, all compiled with the sanitizers of `kind`: config with this variant's folders, flags
+    and allowed runtimes."""
     build_root, dist = variant_dirs(kind)
-    cflags = sanitize_cflags(build, kind)
     try:
-        allowed = build.ALLOWED_RUNTIME_LIBS | runtime_sonames(cc, VARIANTS[kind][2])
+        allowed = config.allowed_libs | runtime_sonames(config.cc, VARIANTS[kind][2])
     except RuntimeError as e:
-        raise build.BuildError(str(e))
-    build.say(f"sanitized build ({kind}): {' '.join(VARIANTS[kind][1])}")
-    for model in build.MODELS:
-        parsed, binary, sources, gen_dir = build.compile_model(model, cc, fmi_include, build_root=build_root,
-                                                               cflags=cflags, allowed_libs=allowed)
-        build.write_fmu(model, parsed, binary, sources, gen_dir, dist=dist)
-    if hasattr(build, "portability"):
-        # the FMI 3.0 FMUs (linux64) into dist/<variant>/fmi3/, through tools/portability.py with
-        # this variant's folders, flags and allowed runtimes
-        variant = _Variant(build, BUILD=build_root, DIST=dist, CFLAGS=cflags,
-                           check_binary=lambda binary, api="fmi2": build.check_binary(binary, allowed, api=api))
-        for model in build.MODELS:
-            parsed = build.codegen.parse(model.xml)
-            build.portability.write_fmi3(variant, model, parsed, build_root / model.identifier / "gen", cc,
-                                         fmi_include, [build.portability.LINUX64])
-    if hasattr(build, "loop_ssp"):
-        build.say(f"closed loop: packaged {build.loop_ssp.build_ssp(dist).relative_to(ROOT)}")
-    build.build_test_library(cc, out_dir=build_root / "test", cflags=cflags)
-    build_driver(build, cc, fmi_include, extra=VARIANTS[kind][1], build_root=build_root)
+        raise BuildError(str(e))
+    variant = config.variant(build_dir=build_root, dist=dist, cflags=sanitize_cflags(config, kind),
+                             allowed_libs=allowed)
+    variant.say(f"sanitized build ({kind}): {' '.join(VARIANTS[kind][1])}")
+    for model in variant.models:
+        parsed, binary, sources, gen_dir = fmu_build.compile_model(variant, model)
+        fmu_build.write_fmu(variant, model, parsed, binary, sources, gen_dir)
+        # the FMI 3.0 FMU (linux64) into dist/<variant>/fmi3/
+        portability.write_fmi3(variant, model, parsed, gen_dir, [portability.LINUX64])
+    for loop in variant.loops:
+        variant.say(f"closed loop: packaged {variant.shown(ssp.build_ssp(loop, dist))}")
+    fmu_build.build_test_library(variant)
+    build_driver(variant, extra=VARIANTS[kind][1])
     return dist
 
 
-class _Variant:
-    """build.py as a module, with some of its settings replaced (for tools that read them)."""
-
-    def __init__(self, build: ModuleType, **overrides):
-        self._build = build
-        self.__dict__.update(overrides)
-
-    def __getattr__(self, name: str):
-        return getattr(self._build, name)
-
-
-def build_driver(build: ModuleType, cc: str, fmi_include: Path, out: Path | None = None,
-                 extra: list[str] = (), build_root: Path | None = None) -> Path:
-    """tests/c/fmu_driver.c, the C test driver that dlopen()s CartPole.so. It takes the value
-    references from the CartPole tables generated under build_root and the GUID from the XML."""
-    build_root = build_root or build.BUILD
-    out = out or build_root / "test" / "fmu_driver"
+def build_driver(config: BuildConfig, out: Path | None = None, extra: list[str] = ()) -> Path:
+    """tests/c/fmu_driver.c, the C test driver that dlopen()s CartPole.so (config.build_dir/test/
+    fmu_driver by default). It takes the value references from the CartPole tables generated
+    under config.build_dir and the GUID from the XML."""
+    out = out or config.build_dir / "test" / "fmu_driver"
     out.parent.mkdir(parents=True, exist_ok=True)
-    model = next(m for m in build.MODELS if m.identifier == "CartPole")
-    gen_dir = build_root / model.identifier / "gen"
+    model = config.model("CartPole")
+    gen_dir = config.build_dir / model.identifier / "gen"
     if not (gen_dir / "model_variables.h").exists():
-        build.codegen.generate(model.xml, gen_dir)
-    guid = build.codegen.parse(model.xml).guid
-    flags = [f for f in build.CFLAGS if f not in ("-fPIC", "-fvisibility=hidden")]
+        codegen.generate(model.xml, gen_dir)
+    guid = codegen.parse(model.xml).guid
+    flags = [f for f in config.cflags if f not in ("-fPIC", "-fvisibility=hidden")]
     if extra:
         flags = [f for f in flags if not f.startswith("-O")]
-    build.run([cc, *flags, *extra, f"-I{fmi_include}", f"-I{gen_dir}", f'-DCARTPOLE_GUID="{guid}"',
-               str(DRIVER_SOURCE), "-o", str(out), "-ldl", "-lpthread", "-lm"])
-    build.say(f"test driver: {out.relative_to(ROOT)}")
+    config.run([config.cc, *flags, *extra, f"-I{config.fmi_include}", f"-I{gen_dir}", f'-DCARTPOLE_GUID="{guid}"',
+                str(DRIVER_SOURCE), "-o", str(out), "-ldl", "-lpthread", "-lm"])
+    config.say(f"test driver: {config.shown(out)}")
     return out
 
 
@@ -171,19 +161,19 @@ def fuzz_dir(integrator: str = "cvode") -> Path:
     return ROOT / "build" / ("fuzz" if integrator == "cvode" else f"fuzz-{integrator}")
 
 
-def _cartpole_sources(build: ModuleType, integrator: str) -> tuple[list[Path], list[str], list[str]]:
+def _cartpole_sources(config: BuildConfig, integrator: str) -> tuple[list[Path], list[str], list[str]]:
     """CartPole's C sources (with freshly generated tables), compiler flags, link arguments."""
-    model = next(m for m in build.MODELS if m.identifier == "CartPole")
+    model = config.model("CartPole")
     gen_dir = fuzz_dir(integrator) / "gen"
-    parsed = build.codegen.generate(model.xml, gen_dir)
-    sources = build.model_sources(model, parsed, gen_dir)
-    includes = [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers()]),
+    parsed = codegen.generate(model.xml, gen_dir)
+    sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+    includes = [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include]),
                 f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
     if integrator == "portable":
         return sources, includes, ["-lm"]
     # what the shipped binary compiles: CVODE in place of the stand-in the XML lists
-    sources = build.portability.binary_sources(sources, model.needs_cvode)
-    sundials_include, archives = build.sundials()
+    sources = portability.binary_sources(sources, model.needs_cvode)
+    sundials_include, archives = toolchain.sundials()
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
     return sources, includes, [*map(str, archives), "-lm"]
@@ -196,28 +186,28 @@ def clang() -> str | None:
     return None
 
 
-def build_fuzzer(build: ModuleType, integrator: str = "cvode") -> Path:
+def build_fuzzer(config: BuildConfig, integrator: str = "cvode") -> Path:
     """build/fuzz/fuzz_fmi2: libFuzzer + ASan + UBSan, the CartPole sources linked in."""
     cc = clang()
     if cc is None:
-        raise build.BuildError("clang not found: the fuzzer needs it (Debian: apt-get install clang "
+        raise BuildError("clang not found: the fuzzer needs it (Debian: apt-get install clang "
                                "libclang-rt-14-dev; scripts/test-sanitize.sh installs them)")
-    sources, flags, link = _cartpole_sources(build, integrator)
+    sources, flags, link = _cartpole_sources(config, integrator)
     out = fuzz_dir(integrator) / "fuzz_fmi2"
-    build.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *flags, str(FUZZ_HARNESS), *map(str, sources), "-o", str(out),
+    config.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *flags, str(FUZZ_HARNESS), *map(str, sources), "-o", str(out),
                *link])
-    build.say(f"fuzzer: {out.relative_to(ROOT)} ({cc}, {integrator})")
+    config.say(f"fuzzer: {out.relative_to(ROOT)} ({cc}, {integrator})")
     return out
 
 
-def build_replay(build: ModuleType, cc: str, integrator: str = "cvode") -> Path:
+def build_replay(config: BuildConfig, integrator: str = "cvode") -> Path:
     """build/fuzz/fuzz_fmi2_replay: the harness without libFuzzer (a plain main that runs
     the given inputs once), ASan + UBSan, with the system compiler: replays need no clang."""
-    sources, flags, link = _cartpole_sources(build, integrator)
+    sources, flags, link = _cartpole_sources(config, integrator)
     out = fuzz_dir(integrator) / "fuzz_fmi2_replay"
-    build.run([cc, *FUZZ_FLAGS, *flags, str(FUZZ_HARNESS), str(FUZZ_REPLAY_MAIN), *map(str, sources), "-o",
+    config.run([config.cc, *FUZZ_FLAGS, *flags, str(FUZZ_HARNESS), str(FUZZ_REPLAY_MAIN), *map(str, sources), "-o",
                str(out), *link])
-    build.say(f"fuzz replay: {out.relative_to(ROOT)} ({cc}, {integrator})")
+    config.say(f"fuzz replay: {out.relative_to(ROOT)} ({config.cc}, {integrator})")
     return out
 
 
@@ -279,15 +269,15 @@ def replay(binary: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
                           env=sanitizer_env(), timeout=600)
 
 
-def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode") -> int:
-    replay_binary = build_replay(build, cc, integrator)
+def fuzz(config: BuildConfig, seconds: int, integrator: str = "cvode") -> int:
+    replay_binary = build_replay(config, integrator)
     result = replay(replay_binary, [FUZZ_CORPUS, FUZZ_REGRESSIONS])
     print(result.stdout + result.stderr, end="")
     if result.returncode != 0:
-        raise build.BuildError("the seed corpus or a regression input fails (see above)")
+        raise BuildError("the seed corpus or a regression input fails (see above)")
     if seconds <= 0:
         return 0
-    binary = build_fuzzer(build, integrator)
+    binary = build_fuzzer(config, integrator)
     work = fuzz_dir(integrator)
     corpus, artifacts = work / "corpus", work / "artifacts"
     corpus.mkdir(parents=True, exist_ok=True)
@@ -295,7 +285,7 @@ def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode") ->
     cmd = [str(binary), f"-max_total_time={seconds}", f"-timeout={FUZZ_TIMEOUT_SECONDS}",
            f"-max_len={FUZZ_MAX_LEN}", "-rss_limit_mb=2048", "-print_final_stats=1",
            f"-artifact_prefix={artifacts}/", str(corpus), str(FUZZ_CORPUS), str(FUZZ_REGRESSIONS)]
-    build.say(f"fuzzing for {seconds} s: {' '.join(cmd)}")
+    config.say(f"fuzzing for {seconds} s: {' '.join(cmd)}")
     env = sanitizer_env()
     start = time.monotonic()
     process = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -303,11 +293,11 @@ def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode") ->
     log = process.stdout + process.stderr
     (work / "fuzz.log").write_text(log)
     stats = summarize(log)
-    build.say(f"fuzz: {elapsed:.0f} s, {stats}")
+    config.say(f"fuzz: {elapsed:.0f} s, {stats}")
     if process.returncode != 0:
         print(log[-6000:])
         crashes = sorted(artifacts.iterdir())
-        raise build.BuildError(
+        raise BuildError(
             f"the fuzzer failed (exit code {process.returncode}); inputs: "
             f"{', '.join(str(p.relative_to(ROOT)) for p in crashes) or 'none'}. Reproduce with "
             f"{replay_binary.relative_to(ROOT)} <input> (FUZZ_TRACE=1 prints the calls), fix, then add the "

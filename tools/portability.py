@@ -5,7 +5,7 @@ FMI 2.0 Linux build, one hook per model.
     python build.py --platform win64   linux64 and win64 (an error when the cross toolchain is missing)
     python build.py --platform linux64 linux64 only
 
-For every model of build.MODELS this adds
+For every model of the build (``BuildConfig.models``, tools/buildconfig.py) this adds
 
 - to ``dist/<id>.fmu`` (FMI 2.0): ``binaries/win64/<id>.dll`` (with win64);
 - ``dist/fmi3/<id>.fmu`` (FMI 3.0): ``modelDescription.xml`` generated from the FMI 2.0 one
@@ -28,14 +28,15 @@ integrator a source build computes what the binaries compute, bit for bit
 from __future__ import annotations
 
 import dataclasses
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from types import ModuleType
 
 import cross
 import docgen
 import fmi3_description
+import toolchain
+from archive import write_zip
+from buildconfig import BuildConfig, BuildError, ModelBuild
 
 CVODE_STAND_IN = "ode_cvode_unavailable.c"
 CVODE_INTEGRATOR = "ode_cvode.c"
@@ -84,38 +85,47 @@ def binary_sources(sources: list[Path], needs_cvode: bool) -> list[Path]:
     return [p.with_name(CVODE_INTEGRATOR) if p.name == CVODE_STAND_IN else p for p in sources]
 
 
-def fmi3_model(build: ModuleType, model):
+def fmi3_model(config: BuildConfig, model: ModelBuild) -> ModelBuild:
     """The model's build with fmu_src/fmi3 in place of fmu_src/fmi2."""
-    dirs = [build.SRC / "fmi3" if d == build.SRC / "fmi2" else d for d in model.source_dirs]
+    dirs = [config.src / "fmi3" if d == config.src / "fmi2" else d for d in model.source_dirs]
     return dataclasses.replace(model, source_dirs=dirs)
 
 
-def resolve(model, names: list[str], gen_dir: Path) -> list[Path]:
+def model_sources(config: BuildConfig, model: ModelBuild, names: list[str], gen_dir: Path) -> list[Path]:
+    """Resolve source file names (the XML's <SourceFiles>) to paths in the generated tables' folder
+    and the model's source folders: each must be found exactly once."""
     paths = []
     for name in names:
         candidates = [d / name for d in [gen_dir, *model.source_dirs] if (d / name).exists()]
         if len(candidates) != 1:
-            raise PortabilityError(f"{model.identifier}: source file {name} found {len(candidates)} times")
+            raise BuildError(f"{model.xml.name}: source file {name} found {len(candidates)} times "
+                             f"in {', '.join(str(config.shown(d)) for d in model.source_dirs)}")
         paths.append(candidates[0])
     return paths
 
 
-def compile_binary(build: ModuleType, model, sources: list[Path], gen_dir: Path, fmi_include: Path,
-                   platform: Platform, out: Path, cc: str) -> Path:
-    """One shared library of the model for the platform, from the given (listed) sources."""
+def headers_of(model: ModelBuild, gen_dir: Path) -> list[Path]:
+    """The headers a source FMU ships: the generated tables' and those of the source folders."""
+    return sorted(p for d in [gen_dir, *model.source_dirs] for p in d.glob("*.h"))
+
+
+def compile_binary(config: BuildConfig, model: ModelBuild, sources: list[Path], gen_dir: Path,
+                   platform: Platform, out: Path) -> bool:
+    """One shared library of the model for the platform, from the given (listed) sources, with
+    config's compiler and flags (linux64) or mingw-w64 (win64). True when it was compiled, False
+    when the one there was up to date (tools/buildcache.py)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     compiled = binary_sources(sources, model.needs_cvode)
-    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, fmi_include]]
+    includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include]]
     if platform is LINUX64:
         link = ["-lm"]
         if model.needs_cvode:
-            sundials_include, archives = build.sundials()
-            if sundials_include != Path("/usr/include"):
-                includes.append(f"-I{sundials_include}")
-            link = ["-Wl,--exclude-libs,ALL", *map(str, archives), "-lm"]
-        build.run([cc, *build.CFLAGS, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o",
-                   str(out), *link])
-        return out
+            cvode_includes, archives = toolchain.cvode_flags()
+            includes += cvode_includes
+            # static CVODE, its symbols kept private so an importer's own SUNDIALS cannot clash
+            link = ["-Wl,--exclude-libs,ALL", *archives, "-lm"]
+        return config.run([config.cc, *config.cflags, "-shared", "-Wl,--no-undefined", *includes,
+                           *map(str, compiled), "-o", str(out), *link])
     gcc = cross.compiler()
     if gcc is None:
         raise PortabilityError("x86_64-w64-mingw32-gcc not found: run scripts/setup-cross.sh")
@@ -126,9 +136,8 @@ def compile_binary(build: ModuleType, model, sources: list[Path], gen_dir: Path,
         includes.append(f"-I{sundials_include}")
         link += map(str, archives)
     link.append("-lm")
-    build.run([gcc, *WIN_CFLAGS, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o", str(out),
-               *link])
-    return out
+    return config.run([gcc, *WIN_CFLAGS, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled), "-o",
+                       str(out), *link])
 
 
 # the FMI 2.0 names that the models' documentation templates use, and their FMI 3.0 counterparts
@@ -149,70 +158,55 @@ def fmi3_documentation(model, parsed) -> str:
     return rename(head) + table + rename(tail)
 
 
-def write_zip(path: Path, entries: list[tuple[str, bytes]]) -> None:
-    """A reproducible archive: fixed dates and modes, the given order."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for name, data in entries:
-            info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, data)
-    tmp.replace(path)
-
-
-def _check(build: ModuleType, binary: Path, platform: Platform, api: str) -> None:
+def _check(config: BuildConfig, binary: Path, platform: Platform, api: str) -> None:
     if platform is LINUX64:
-        build.check_binary(binary, api=api)
+        toolchain.check_binary(config, binary, api=api)
     else:
         cross.check_dll(binary, api)
 
 
-def build_model(build: ModuleType, model, parsed, sources: list[Path], gen_dir: Path, cc: str, fmi_include: Path,
-                args) -> list[tuple[str, bytes]]:
-    """Windows binary of the FMI 2.0 FMU (returned as archive entries for build.write_fmu) and the
+def build_model(config: BuildConfig, model: ModelBuild, parsed, sources: list[Path], gen_dir: Path,
+                targets: list[Platform]) -> list[tuple[str, bytes]]:
+    """Windows binary of the FMI 2.0 FMU (returned as archive entries for fmu_build.write_fmu) and the
     whole FMI 3.0 FMU of the model (written to dist/fmi3/)."""
-    targets = platforms(args)
     extra = []
     for platform in targets:
         if platform is LINUX64:
-            continue  # build.compile_model made it
-        dll = build.BUILD / model.identifier / "binaries" / platform.name / f"{model.identifier}{platform.suffix}"
-        compile_binary(build, model, sources, gen_dir, fmi_include, platform, dll, cc)
-        _check(build, dll, platform, "fmi2")
-        build.say(f"{model.identifier}: compiled {dll.relative_to(build.ROOT)}")
+            continue  # fmu_build.compile_model made it
+        dll = config.build_dir / model.identifier / "binaries" / platform.name / f"{model.identifier}{platform.suffix}"
+        compile_binary(config, model, sources, gen_dir, platform, dll)
+        _check(config, dll, platform, "fmi2")
+        config.say(f"{model.identifier}: compiled {config.shown(dll)}")
         extra.append((f"binaries/{platform.name}/{dll.name}", dll.read_bytes()))
-    write_fmi3(build, model, parsed, gen_dir, cc, fmi_include, targets)
+    write_fmi3(config, model, parsed, gen_dir, targets)
     return extra
 
 
-def write_fmi3(build: ModuleType, model, parsed, gen_dir: Path, cc: str, fmi_include: Path,
-               targets: list[Platform]) -> Path:
-    model3 = fmi3_model(build, model)
-    work = build.BUILD / "fmi3" / model.identifier
+def write_fmi3(config: BuildConfig, model: ModelBuild, parsed, gen_dir: Path, targets: list[Platform]) -> Path:
+    model3 = fmi3_model(config, model)
+    work = config.build_dir / "fmi3" / model.identifier
     names = fmi3_description.api_sources(parsed.source_files)
-    sources = resolve(model3, names, gen_dir)
+    sources = model_sources(config, model3, names, gen_dir)
     xml = fmi3_description.model_description(model.xml)
     (work).mkdir(parents=True, exist_ok=True)
     (work / "modelDescription.xml").write_text(xml)
     entries: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode())]
     for platform in targets:
         binary = work / "binaries" / platform.fmi3_folder / f"{model.identifier}{platform.suffix}"
-        compile_binary(build, model3, sources, gen_dir, fmi_include, platform, binary, cc)
-        _check(build, binary, platform, "fmi3")
+        compile_binary(config, model3, sources, gen_dir, platform, binary)
+        _check(config, binary, platform, "fmi3")
         entries.append((f"binaries/{platform.fmi3_folder}/{binary.name}", binary.read_bytes()))
     description = ("a source build has the default Co-Simulation integrator, ode_explicit.c (Dormand-Prince "
                    "5(4)); integrator = 2 (SUNDIALS CVODE) is in the binaries of the FMU only"
                    if model.needs_cvode else None)
     entries.append(("sources/buildDescription.xml",
                     fmi3_description.build_description(model.identifier, names, description).encode()))
-    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *build.headers_of(model3, gen_dir)]]
+    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *headers_of(model3, gen_dir)]]
     entries.append(("documentation/index.html", fmi3_documentation(model, parsed).encode()))
     if model.needs_cvode:
         entries += [(f"documentation/licenses/{name}", text) for name, text in docgen.sundials_license()]
-    fmu = build.DIST / "fmi3" / f"{model.identifier}.fmu"
+    fmu = config.dist / "fmi3" / f"{model.identifier}.fmu"
     write_zip(fmu, entries)
-    build.say(f"{model.identifier}: packaged {fmu.relative_to(build.ROOT)} (FMI 3.0, "
+    config.say(f"{model.identifier}: packaged {config.shown(fmu)} (FMI 3.0, "
               f"{', '.join(p.fmi3_folder for p in targets)}, {len(entries)} files, {fmu.stat().st_size} bytes)")
     return fmu

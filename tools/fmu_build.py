@@ -1,0 +1,66 @@
+"""The FMI 2.0 Linux build of one model, and the test library: generate the C tables from the
+model's XML (tools/codegen.py), compile the sources it lists into binaries/linux64/<id>.so
+(tools/portability.py: with CVODE in place of its stand-in), check the binary
+(tools/toolchain.py), and package dist/<id>.fmu: the XML stamped with its generation date
+(tools/provenance.py), the binaries, sources/, documentation/ (tools/docgen.py), written by the
+one zip writer (tools/archive.py)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import codegen
+import docgen
+import portability
+import provenance
+import toolchain
+from archive import write_zip
+from buildconfig import BuildConfig, ModelBuild
+
+
+def compile_model(config: BuildConfig, model: ModelBuild) -> tuple[codegen.Model, Path, list[Path], Path]:
+    """(parsed XML, linux64 binary, the listed sources, the generated tables' folder) of the model,
+    built under config.build_dir/<id>/."""
+    work = config.build_dir / model.identifier
+    gen_dir = work / "gen"
+    parsed = codegen.generate(model.xml, gen_dir)
+    config.say(f"{model.identifier}: generated {config.shown(gen_dir)}/model_variables.[ch] from {model.xml.name}")
+    sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+    binary = work / "binaries" / "linux64" / f"{model.identifier}.so"
+    if portability.compile_binary(config, model, sources, gen_dir, portability.LINUX64, binary):
+        config.say(f"{model.identifier}: compiled {len(sources)} sources into {config.shown(binary)}")
+    toolchain.check_binary(config, binary)
+    return parsed, binary, sources, gen_dir
+
+
+def write_fmu(config: BuildConfig, model: ModelBuild, parsed: codegen.Model, binary: Path, sources: list[Path],
+              gen_dir: Path, extra: list[tuple[str, bytes]] = ()) -> Path:
+    """config.dist/<id>.fmu; `extra`: archive entries of other platforms' binaries."""
+    fmu = config.dist / f"{model.identifier}.fmu"
+    entries: list[tuple[str, bytes]] = [
+        # the repository's XML with generationDateAndTime (the last commit's date, tools/provenance.py)
+        ("modelDescription.xml", provenance.stamp(model.xml.read_bytes())),
+        (f"binaries/linux64/{model.identifier}.so", binary.read_bytes()),
+        *extra,  # binaries of other platforms
+    ]
+    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *portability.headers_of(model, gen_dir)]]
+    entries.append(("documentation/index.html", docgen.render(model.doc_template, parsed, model.xml).encode()))
+    if model.needs_cvode:
+        entries += [(f"documentation/licenses/{name}", text) for name, text in docgen.sundials_license()]
+    write_zip(fmu, entries)
+    config.say(f"{model.identifier}: packaged {config.shown(fmu)} ({len(entries)} files, {fmu.stat().st_size} bytes)")
+    return fmu
+
+
+def build_test_library(config: BuildConfig, out_dir: Path | None = None) -> Path:
+    """The Newton-Euler unit and the cart-pole chain as a plain shared library, for ctypes tests
+    (config.build_dir/test/libmechanics.so by default)."""
+    out = (out_dir or config.build_dir / "test") / "libmechanics.so"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    src = config.src
+    sources = [src / "mechanics" / "serial_chain.c",
+               src / "cartpole" / "cartpole_chain.c", config.root / "tests" / "c" / "mechanics_shim.c"]
+    config.run([config.cc, *config.cflags, "-shared", "-Wl,--no-undefined", f"-I{src / 'mechanics'}",
+                f"-I{src / 'cartpole'}", *map(str, sources), "-o", str(out), "-lm"])
+    config.say(f"test library: {config.shown(out)}")
+    return out
