@@ -21,7 +21,7 @@ tools/portability.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64
 (cross-compiled when x86_64-w64-mingw32-gcc is installed, or required by --platform win64).
 The XML lists what a source build compiles, with ode_cvode_unavailable.c standing in for
 CVODE; the binaries are compiled with ode_cvode.c in its place (portability.binary_sources).
-Then each closed loop of tools/loops.py becomes dist/<name>.ssp (tools/ssp.py).
+Then each closed loop of tools/loops.py becomes dist/<name>.ssp (tools/ssp_writer.py).
 
 This file says what is built (MODELS, the loops) and reads the command line; the steps are in
 tools/, and each receives one BuildConfig (tools/buildconfig.py): the models, the folders, the
@@ -43,7 +43,8 @@ import fmu_build  # noqa: E402  (compile, check and package one model: tools/fmu
 import hardening  # noqa: E402  (--sanitize, fuzz, the C driver: tools/hardening.py)
 import loops  # noqa: E402  (the closed loops: tools/loops.py)
 import portability  # noqa: E402  (FMI 3.0 FMUs, win64 binaries: tools/portability.py)
-import ssp  # noqa: E402  (SSP packaging: tools/ssp.py)
+import ssp  # noqa: E402  (SSP files: tools/ssp.py reads and checks them)
+import ssp_writer  # noqa: E402  (... tools/ssp_writer.py packages the loops)
 import toolchain  # noqa: E402  (compiler, FMI headers, SUNDIALS: tools/toolchain.py)
 from buildconfig import BuildConfig, BuildError, ModelBuild, say  # noqa: E402
 
@@ -84,7 +85,7 @@ def build_all(config: BuildConfig, targets: list[portability.Platform]) -> None:
         extra = portability.build_model(config, model, parsed, sources, gen_dir, targets)
         fmu_build.write_fmu(config, model, parsed, binary, sources, gen_dir, extra=extra)
     for loop in config.loops:
-        config.say(f"closed loop: packaged {config.shown(ssp.build_ssp(loop, config.dist))}")
+        config.say(f"closed loop: packaged {config.shown(ssp_writer.build_ssp(loop, config.dist))}")
     fmu_build.build_test_library(config)
     hardening.build_driver(config)
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Co-simulate the closed loop described by an SSP file (default dist/CartPoleLoop.ssp,
-built from fmu_src/loops/CartPoleLoop.ssd by tools/ssp.py) with a small
+built from fmu_src/loops/CartPoleLoop.ssd by tools/ssp_writer.py) with a small
 fixed-step master on FMPy's FMU2Slave API, with libcosim, with Ecos or with an installed OMSimulator.
 
     python examples/cosim.py [--ssp dist/CartPoleLoop.ssp] [--stop-time 10] [--step 0.01]
@@ -55,7 +55,8 @@ sys.path.insert(0, str(HERE / "cosim"))   # the other engines' runners
 sys.path.insert(0, str(ROOT / "tools"))   # the SSP format, the loops, the FMI callbacks
 from fmi_logging import MessageLog, callbacks  # noqa: E402
 from loops import CARTPOLE_LOOP  # noqa: E402
-from ssp import SspError, build_ssp, convert, load_ssp, result_dtype  # noqa: E402
+from ssp import SspError, convert, load_ssp, result_dtype  # noqa: E402
+from ssp_writer import build_ssp  # noqa: E402
 from upright import CATCH_ANGLE, CATCH_RATE, upright, wrap  # noqa: E402,F401 (CATCH_*, wrap: part of the API)
 
 DEFAULT_SSP = ROOT / "dist" / "CartPoleLoop.ssp"

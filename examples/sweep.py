@@ -43,10 +43,11 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT / "tools"))
-# the runs themselves: tools/sweep_core.py
-from sweep_core import (CATCH_ANGLE, CATCH_RATE, CONTROLLER_FMU, DEFAULTS, PARAMETERS, PLANT_FMU,  # noqa: E402,F401
-                        RESULT_FIELDS, STATES, TASKS_PER_WORKER, Settings, Simulator, grid_cases, random_cases,
-                        run_distributed, run_serial, wrap)
+# the runs themselves (tools/sweep_core.py) and the upright criterion (tools/upright.py); the names
+# not used here are this script's API too (tests/test_sweep.py)
+from sweep_core import (CONTROLLER_FMU, DEFAULTS, PARAMETERS, PLANT_FMU, RESULT_FIELDS, STATES,  # noqa: E402,F401
+                        TASKS_PER_WORKER, Settings, Simulator, grid_cases, random_cases, run_distributed, run_serial)
+from upright import CATCH_ANGLE, CATCH_RATE, wrap  # noqa: E402,F401
 
 
 # ---------------------------------------------------------------------------

@@ -26,6 +26,7 @@ import ecos_runner  # noqa: E402
 import libcosim_runner  # noqa: E402
 import omsimulator_runner  # noqa: E402
 import ssp as sspmod  # noqa: E402  tools/ssp.py
+import ssp_writer  # noqa: E402  tools/ssp_writer.py
 from loops import CARTPOLE_LOOP  # noqa: E402  tools/loops.py
 
 STEP = 0.01
@@ -39,7 +40,7 @@ PLANT_PARAMETERS = ("m2", "l", "fp", "fa")
 @pytest.fixture(scope="session")
 def ssp_path(fmu_path, controller_fmu_path) -> Path:
     """dist/CartPoleLoop.ssp, built afresh from dist/*.fmu and fmu_src/loops/CartPoleLoop.ssd."""
-    return sspmod.build_ssp(CARTPOLE_LOOP, ROOT / "dist")
+    return ssp_writer.build_ssp(CARTPOLE_LOOP, ROOT / "dist")
 
 
 @pytest.fixture(scope="session")
@@ -211,7 +212,7 @@ def test_master_reuses_its_instances(master):
 def test_libcosim_applies_the_ssp_parameter_bindings(ssp_path, tmp_path):
     """libcosim applies the SSP's parameter values itself: with u_max = 12 in the
     controller's binding, the force saturates at 12 N, not at 20 N."""
-    variant = sspmod.rewrite_ssp(ssp_path, tmp_path / "umax12.ssp",
+    variant = ssp_writer.rewrite_ssp(ssp_path, tmp_path / "umax12.ssp",
                                  lambda s: s.replace('name="u_max"><ssv:Real value="20.0"',
                                                      'name="u_max"><ssv:Real value="12.0"'))
     r = libcosim_runner.run_libcosim(variant, 3.0, STEP)
@@ -449,7 +450,7 @@ def broken(ssp_path, tmp_path, old: str, new: str, count: int = 1) -> Path:
     def edit(text):
         assert old in text, old
         return text.replace(old, new, count)
-    return sspmod.rewrite_ssp(ssp_path, tmp_path / "broken.ssp", edit)
+    return ssp_writer.rewrite_ssp(ssp_path, tmp_path / "broken.ssp", edit)
 
 
 BAD_DESCRIPTIONS = {
@@ -514,7 +515,7 @@ def test_libcosim_refuses_bad_description_clearly(ssp_path, tmp_path, problem):
 
 
 def test_missing_fmu_is_refused_clearly(ssp_path, tmp_path):
-    bad = sspmod.rewrite_ssp(ssp_path, tmp_path / "nofmu.ssp", drop=("resources/CartPoleController.fmu",))
+    bad = ssp_writer.rewrite_ssp(ssp_path, tmp_path / "nofmu.ssp", drop=("resources/CartPoleController.fmu",))
     message = r"component 'controller': its FMU resources/CartPoleController\.fmu is missing from the SSP"
     with pytest.raises(sspmod.SspError, match=message):
         cosim.run_fmpy(bad, 1.0, STEP)
@@ -524,7 +525,7 @@ def test_missing_fmu_is_refused_clearly(ssp_path, tmp_path):
 
 def test_build_ssp_without_fmus_names_them(tmp_path):
     with pytest.raises(sspmod.SspError, match=r"CartPole\.fmu.*not found"):
-        sspmod.build_ssp(CARTPOLE_LOOP, tmp_path)
+        ssp_writer.build_ssp(CARTPOLE_LOOP, tmp_path)
 
 
 def test_build_ssp_is_reproducible(ssp_path, tmp_path):
@@ -532,8 +533,8 @@ def test_build_ssp_is_reproducible(ssp_path, tmp_path):
     import zipfile
     for name in ("CartPole.fmu", "CartPoleController.fmu"):
         shutil.copy(ROOT / "dist" / name, tmp_path / name)
-    first = sspmod.build_ssp(CARTPOLE_LOOP, tmp_path).read_bytes()
-    again = sspmod.build_ssp(CARTPOLE_LOOP, tmp_path)
+    first = ssp_writer.build_ssp(CARTPOLE_LOOP, tmp_path).read_bytes()
+    again = ssp_writer.build_ssp(CARTPOLE_LOOP, tmp_path)
     assert again == tmp_path / "CartPoleLoop.ssp" and again.read_bytes() == first
     with zipfile.ZipFile(again) as z:
         assert sorted(z.namelist()) == ["SystemStructure.ssd", "resources/CartPole.fmu",

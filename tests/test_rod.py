@@ -559,9 +559,9 @@ def loop_runs(fmu_path, controller_fmu_path):
     sys.path.insert(0, str(root / "examples" / "cosim"))
     import cosim
     import libcosim_runner
-    import ssp as sspmod
+    import ssp_writer
     from loops import CARTPOLE_LOOP
-    ssp = sspmod.build_ssp(CARTPOLE_LOOP, root / "dist")
+    ssp = ssp_writer.build_ssp(CARTPOLE_LOOP, root / "dist")
     values = gymnasium_loop_values()
     with cosim.FmpyMaster(ssp) as master:
         runs = {"fmpy-gauss-seidel": master.run(17.0, 0.01, values, coupling="gauss-seidel"),
@@ -595,10 +595,10 @@ def test_gymnasium_cart_pole_from_random_states(fmu_path, controller_fmu_path, e
     sys.path.insert(0, str(root / "examples" / "cosim"))
     import cosim
     import libcosim_runner
-    import ssp as sspmod
+    import ssp_writer
     from loops import CARTPOLE_LOOP
     from test_cosim import assert_swings_up_and_holds
-    ssp = sspmod.build_ssp(CARTPOLE_LOOP, root / "dist")
+    ssp = ssp_writer.build_ssp(CARTPOLE_LOOP, root / "dist")
     with cosim.FmpyMaster(ssp) as master:
         for i, start in enumerate(gymnasium_random_starts()):
             values = {**gymnasium_loop_values(), **{f"plant.{k}": v for k, v in start.items()}}

@@ -31,7 +31,7 @@ from pathlib import Path
 import codegen
 import fmu_build
 import portability
-import ssp
+import ssp_writer
 import toolchain
 from buildconfig import BuildConfig, BuildError
 
@@ -120,7 +120,7 @@ def build_variant(config: BuildConfig, kind: str) -> Path:
         # the FMI 3.0 FMU (linux64) into dist/<variant>/fmi3/
         portability.write_fmi3(variant, model, parsed, gen_dir, [portability.LINUX64])
     for loop in variant.loops:
-        variant.say(f"closed loop: packaged {variant.shown(ssp.build_ssp(loop, dist))}")
+        variant.say(f"closed loop: packaged {variant.shown(ssp_writer.build_ssp(loop, dist))}")
     fmu_build.build_test_library(variant)
     build_driver(variant, extra=VARIANTS[kind][1])
     return dist

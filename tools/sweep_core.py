@@ -33,7 +33,7 @@ import numpy as np
 
 from fmi_logging import MessageLog
 from fmi_logging import callbacks as fmi_callbacks
-from upright import CATCH_ANGLE, CATCH_RATE, upright, wrap  # noqa: F401 (CATCH_*, wrap: part of the API)
+from upright import upright
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANT_FMU = ROOT / "dist" / "CartPole.fmu"
