@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import closed_form as cf
+from fmi2_start import start_instance
 from test_mechanics import assert_close, cartpole_id_scale, fd_scale, random_params
 
 N_PARAMETER_SETS = 100
@@ -44,15 +45,9 @@ def test_state_vector_is_q1_q2_qd1_qd2(model_description, state_order):
 
 def initialize_me(fmu, vr, p: cf.Params, start_states=None):
     """Reset, set the (fixed) parameters in initialization mode, go to continuous-time mode."""
-    fmu.reset()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.setReal([vr[k] for k in cf.PARAMETER_NAMES], list(p.as_array()))
-    if start_states is not None:
-        fmu.setReal([vr[k] for k in STATE_NAMES], list(start_states))
-    fmu.exitInitializationMode()
-    fmu.newDiscreteStates()
-    fmu.enterContinuousTimeMode()
+    values = dict(zip(cf.PARAMETER_NAMES, p.as_array()))
+    values.update(zip(STATE_NAMES, start_states if start_states is not None else ()))
+    start_instance(fmu, vr, values, reset=True)
 
 
 def check_point(p, q, qd, tau, dx, outputs, where):
@@ -139,11 +134,7 @@ def test_default_parameters_and_start_values(make_instance, vr, model_descriptio
     assert p == cf.Params()  # SPEC's defaults: m1 1, m2 0.5, l 0.5, g 9.81, fp 0.1, fa 0.01
     assert [start[n] for n in STATE_NAMES] == [0.0, 0.1, 0.0, 0.0]
     fmu, _ = make_instance("ME", name="defaults")
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    fmu.newDiscreteStates()
-    fmu.enterContinuousTimeMode()
+    start_instance(fmu)
     dx = np.zeros(4)
     fmu.getDerivatives(_ptr(dx), 4)
     q, qd, tau = np.array([0.0, 0.1]), np.zeros(2), np.zeros(2)
@@ -160,14 +151,7 @@ def test_reset_restores_defaults(make_instance, vr):
     dx_default, dx = np.zeros(4), np.zeros(4)
     x = np.array([0.2, 0.7, -1.0, 2.0])
     for run, p in enumerate([None, cf.Params(m1=3.0, m2=0.1, l=1.5, g=2.0, fp=1.0, fa=0.5), None]):
-        fmu.reset()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        if p is not None:
-            fmu.setReal([vr[k] for k in cf.PARAMETER_NAMES], list(p.as_array()))
-        fmu.exitInitializationMode()
-        fmu.newDiscreteStates()
-        fmu.enterContinuousTimeMode()
+        start_instance(fmu, vr, None if p is None else dict(zip(cf.PARAMETER_NAMES, p.as_array())), reset=True)
         fmu.setContinuousStates(_ptr(x), 4)
         fmu.getDerivatives(_ptr(dx), 4)
         pp = p or cf.Params()

@@ -21,6 +21,7 @@ from fmpy.validation import validate_fmu
 
 import closed_form as cf
 from conftest import DIST, LogCapture, capturing_callbacks
+from fmi2_start import start_instance
 from fmi3_support import *  # noqa: F403 (fixtures and helpers)
 from fmi3_support import (FMI3_ERROR, FMI3_OK, STATE_NAMES, Log3, derivatives, deserialize_status, get_states,
                           ptr, restore, serialize, set_states, status_of, to_continuous_time, to_step_mode)
@@ -182,13 +183,7 @@ def test_derivatives_and_outputs_match_closed_form(make3, vr3):
 
 
 def _fmi2_me(make_instance):
-    fmu2, _ = make_instance("ME", name="fmi2")
-    fmu2.setupExperiment(startTime=0.0)
-    fmu2.enterInitializationMode()
-    fmu2.exitInitializationMode()
-    fmu2.newDiscreteStates()
-    fmu2.enterContinuousTimeMode()
-    return fmu2
+    return start_instance(make_instance("ME", name="fmi2")[0])
 
 
 def test_derivatives_are_those_of_the_fmi2_fmu_bit_for_bit(make3, vr3, make_instance, vr):
@@ -216,10 +211,7 @@ def test_co_simulation_is_that_of_the_fmi2_fmu_bit_for_bit(make3, vr3, make_inst
     fmu3, _ = make3("CS")
     fmu2, _ = make_instance("CS", name="fmi2-cs")
     to_step_mode(fmu3, {vr3["q2"]: 2.5})
-    fmu2.setupExperiment(startTime=0.0)
-    fmu2.enterInitializationMode()
-    fmu2.setReal([vr["q2"]], [2.5])
-    fmu2.exitInitializationMode()
+    start_instance(fmu2, vr, {"q2": 2.5})
     names = [*STATE_NAMES, "E"]
     t = 0.0
     rng = np.random.default_rng(302)
@@ -268,9 +260,7 @@ def test_controller_is_that_of_the_fmi2_fmu(make_controller3, controller_md3, co
     v2 = {v.name: v.valueReference for v in md2.modelVariables}
     v3 = {v.name: v.valueReference for v in controller_md3.modelVariables}
     to_step_mode(fmu3)
-    fmu2.setupExperiment(startTime=0.0)
-    fmu2.enterInitializationMode()
-    fmu2.exitInitializationMode()
+    start_instance(fmu2)
     modes = set()
     try:
         for k in range(400):
@@ -711,10 +701,7 @@ def test_fmi2_state_bytes_restore_in_fmi3(make3, vr3, make_instance, vr):
     continues in the FMI 3.0 one exactly as in the FMI 2.0 one."""
     from fmpy.fmi2 import fmi2FMUstate
     fmu2, _ = make_instance("CS", name="fmi2")
-    fmu2.setupExperiment(startTime=0.0)
-    fmu2.enterInitializationMode()
-    fmu2.setReal([vr["q2"]], [2.0])
-    fmu2.exitInitializationMode()
+    start_instance(fmu2, vr, {"q2": 2.0})
     for k in range(20):
         fmu2.doStep(0.05 * k, 0.05)
     state2 = fmu2.getFMUstate()

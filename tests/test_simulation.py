@@ -25,6 +25,7 @@ from fmpy import simulate_fmu
 from scipy.integrate import simpson, solve_ivp
 
 import closed_form as cf
+from fmi2_start import start_instance
 from test_mechanics import cartpole_id_scale, fd_scale
 
 STATES = ["q1", "q2", "qd1", "qd2"]
@@ -186,12 +187,7 @@ def test_constant_inputs_agree_with_scipy(unzipdir):
 def run_cs(fmu, vr, steps, start_values=None, record=STATES):
     """Initialize a CS instance (after fmi2Reset) and take the given communication steps;
     returns the communication points and the recorded values there."""
-    fmu.reset()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    for k, v in (start_values or {}).items():
-        fmu.setReal([vr[k]], [float(v)])
-    fmu.exitInitializationMode()
+    start_instance(fmu, vr, start_values, reset=True)
     refs = [vr[k] for k in record]
     t = 0.0
     ts, xs = [t], [fmu.getReal(refs)]
@@ -252,9 +248,7 @@ def test_cs_inputs_change_between_steps(make_instance, vr):
     p = cf.Params()
     pieces = [((0.0, 0.0), 1.0), ((2.0, 0.0), 1.5), ((-1.0, 0.3), 1.0), ((0.0, -0.2), 1.5)]
     fmu, _ = make_instance("CS", name="inputs")
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    start_instance(fmu)
     refs = [vr[k] for k in STATES]
     t, x, x_ref = 0.0, X0.copy(), X0.copy()
     h = 0.05
@@ -310,14 +304,7 @@ class MERk4:
 
     def __init__(self, fmu, vr, start_values, h=1e-3):
         self.fmu, self.h = fmu, h
-        fmu.reset()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        for k, v in start_values.items():
-            fmu.setReal([vr[k]], [float(v)])
-        fmu.exitInitializationMode()
-        fmu.newDiscreteStates()
-        fmu.enterContinuousTimeMode()
+        start_instance(fmu, vr, start_values, reset=True)
         self.x = np.zeros(4)
         fmu.getContinuousStates(_ptr(self.x), 4)
         self.t = 0.0
@@ -346,12 +333,7 @@ class CSRun:
     def __init__(self, fmu, vr, start_values, h=0.01):
         self.fmu, self.h, self.t = fmu, h, 0.0
         self.refs = [vr[k] for k in STATES]
-        fmu.reset()
-        fmu.setupExperiment(startTime=0.0)
-        fmu.enterInitializationMode()
-        for k, v in start_values.items():
-            fmu.setReal([vr[k]], [float(v)])
-        fmu.exitInitializationMode()
+        start_instance(fmu, vr, start_values, reset=True)
 
     def step(self):
         self.fmu.doStep(self.t, self.h)
@@ -447,12 +429,7 @@ def test_hanging_at_rest_stays_at_rest(make_instance, vr, unzipdir, q2):
     the start (the residual acceleration moves the pole by ~1e-16 rad)."""
     p = cf.Params()
     fmu, _ = make_instance("ME", name="hanging")
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.setReal([vr["q2"]], [q2])
-    fmu.exitInitializationMode()
-    fmu.newDiscreteStates()
-    fmu.enterContinuousTimeMode()
+    start_instance(fmu, vr, {"q2": q2})
     dx = np.zeros(4)
     fmu.getDerivatives(_ptr(dx), 4)
     gain = (p.m1 + p.m2) * p.g / (p.m1 * p.l)
