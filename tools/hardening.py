@@ -122,7 +122,7 @@ def build_variant(config: BuildConfig, kind: str) -> Path:
     for loop in variant.loops:
         variant.say(f"closed loop: packaged {variant.shown(ssp_writer.build_ssp(loop, dist))}")
     fmu_build.build_test_library(variant)
-    build_driver(variant, extra=VARIANTS[kind][1])
+    build_driver(variant)   # the variant's flags carry the sanitizers
     return dist
 
 
