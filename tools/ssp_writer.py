@@ -37,7 +37,8 @@ class Loop:
     name: str                        # the system's name and the archive's: dist/<name>.ssp
     plant: str                       # model identifier: dist/<plant>.fmu, component "plant"
     controller: str                  # model identifier: dist/<controller>.fmu, component "controller"
-    # start values, parameter set "start" of each component: {"plant": {"q2_start": 3.14...}, ...}
+    # start values, parameter set "start" of each component: {"plant": {"q2_start": 3.14...}, ...};
+    # an initial state goes to the state's start parameter (libcosim binds parameters and inputs only)
     start: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
     step: float = 0.01               # communication step [s] (OSP and OMSimulator annotations)
     stop_time: float = 10.0
