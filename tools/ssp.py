@@ -1,42 +1,23 @@
-"""The closed loop as an SSP 1.0 file: build it, read it, check it.
-
-`examples/cosim/SystemStructure.ssd` (committed) is the one description of the loop:
-which FMU is the plant and which the controller, the six connections, the start
-values (the plant hanging straight down at rest, q2 = pi; plant and controller
-parameters at their defaults) and the 10 ms step. The FMUs are build products, so
-the .ssp is one too:
-
-    build_ssp(dist_dir) -> dist_dir / "CartPoleLoop.ssp"
-
-zips the .ssd with dist_dir/CartPole.fmu and dist_dir/CartPoleController.fmu as
-resources/, reproducibly (fixed time stamps), and checks the result with
-`load_ssp`. `python examples/cosim/ssp.py [dist_dir]` does the same from a shell.
+"""SSP 1.0 files of closed loops: read one, check it against the FMUs it holds.
 
 `load_ssp(path)` reads an .ssp and checks it against the FMUs it holds; anything
 wrong raises `SspError` with a message that names the problem: a component whose
 FMU is missing from the archive, a connector or parameter that names no variable
 of its FMU, a connection between two outputs or two inputs, an input fed twice,
-a start value for a variable that cannot take one. Runners then work from the
-returned `SystemDescription` rather than from the XML.
+a start value for a variable that cannot take one. Runners (examples/cosim.py and
+examples/cosim/) then work from the returned `SystemDescription` rather than from the XML.
+tools/ssp_writer.py writes the files (and checks each with `load_ssp`).
 """
 
 from __future__ import annotations
 
 import math
 import shutil
-import sys
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree
-
-HERE = Path(__file__).resolve().parent
-SSD_SOURCE = HERE / "SystemStructure.ssd"
-SSP_NAME = "CartPoleLoop.ssp"
-# the FMUs the loop is made of: archive member -> file name in dist/
-RESOURCES = {"resources/CartPole.fmu": "CartPole.fmu",
-             "resources/CartPoleController.fmu": "CartPoleController.fmu"}
 
 NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -166,56 +147,6 @@ def result_dtype(description: SystemDescription):
         for name in component.connectors:
             fields.append((f"{component.name}.{name}", kinds[component.variables[name].type]))
     return np.dtype(fields)
-
-
-# ---- building ------------------------------------------------------------------------
-
-def build_ssp(dist_dir: Path | str, ssd: Path | str = SSD_SOURCE, name: str = SSP_NAME) -> Path:
-    """Pack `ssd` (as SystemStructure.ssd) with the FMUs in dist_dir into dist_dir/name,
-    check it with load_ssp and return its path. The archive is byte-for-byte
-    reproducible from its inputs."""
-    dist = Path(dist_dir)
-    missing = [f for f in RESOURCES.values() if not (dist / f).is_file()]
-    if missing:
-        raise SspError(f"cannot build {name}: {', '.join(str(dist / f) for f in missing)} not found "
-                       "(run build.py first)")
-    entries = [("SystemStructure.ssd", Path(ssd).read_bytes())]
-    entries += [(member, (dist / f).read_bytes()) for member, f in RESOURCES.items()]
-    out = dist / name
-    tmp = out.with_suffix(".ssp.tmp")
-    write_zip(tmp, entries)
-    try:
-        load_ssp(tmp).close()
-    except Exception:
-        tmp.unlink()
-        raise
-    tmp.replace(out)
-    return out
-
-
-def write_zip(path: Path, entries: list[tuple[str, bytes]]) -> None:
-    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
-        for member, data in entries:
-            info = zipfile.ZipInfo(member, date_time=(2020, 1, 1, 0, 0, 0))
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            z.writestr(info, data)
-
-
-def rewrite_ssp(ssp: Path | str, out: Path | str, edit=None, drop: tuple[str, ...] = ()) -> Path:
-    """A copy of `ssp` with SystemStructure.ssd replaced by edit(text) and the members
-    in `drop` left out: for tests and experiments (other values, broken descriptions)."""
-    entries = []
-    with zipfile.ZipFile(ssp) as z:
-        for member in z.namelist():
-            if member in drop:
-                continue
-            data = z.read(member)
-            if member == "SystemStructure.ssd" and edit is not None:
-                data = edit(data.decode()).encode()
-            entries.append((member, data))
-    write_zip(Path(out), entries)
-    return Path(out)
 
 
 # ---- reading and checking ------------------------------------------------------------
@@ -442,19 +373,3 @@ def convert(value, variable: Variable, what: str):
     if variable.type == "Real" and variable.causality == "input" and not math.isfinite(result):
         raise SspError(f"{what}: {value} is not finite")
     return result
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    dist = Path(argv[0]) if argv else HERE.parents[1] / "dist"
-    try:
-        out = build_ssp(dist)
-    except SspError as e:
-        print(f"[ssp] error: {e}", file=sys.stderr)
-        return 1
-    print(f"[ssp] wrote {out}")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
