@@ -5,10 +5,11 @@
                                         build/sanitize/test/{libmechanics.so,fmu_driver}); dist/*.fmu
                                         is left as it is
     python build.py --sanitize=thread   the same with TSan into dist/tsan/, build/tsan/
-    python build.py fuzz --seconds N    build the libFuzzer harness tests/fuzz/fuzz_fmi2.c (clang) and
-                                        its libFuzzer-free replay build (cc), replay tests/fuzz/regressions,
-                                        then fuzz for N seconds from tests/fuzz/corpus; fails on any
-                                        crash, sanitizer report, leak or timeout
+    python build.py fuzz --seconds N    build the libFuzzer harnesses of HARNESSES (clang) and their
+                                        libFuzzer-free replay builds (cc), replay each one's seed corpus
+                                        and regressions, then fuzz each for its share of N seconds; fails
+                                        on any crash, sanitizer report, leak or timeout
+    ... fuzz --harness fmi3 --seconds N one harness only, for all N seconds (fmi2, fmi3, controller)
     ... fuzz --integrator portable      the same with the sources of source builds (no CVODE)
 
 The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
@@ -25,16 +26,44 @@ import re
 import shutil
 import subprocess
 import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
+
+import fmi3_description
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"
 FUZZ_DIR = ROOT / "tests" / "fuzz"
-FUZZ_HARNESS = FUZZ_DIR / "fuzz_fmi2.c"
 FUZZ_REPLAY_MAIN = FUZZ_DIR / "replay_main.c"
-FUZZ_CORPUS = FUZZ_DIR / "corpus"
-FUZZ_REGRESSIONS = FUZZ_DIR / "regressions"
+
+
+@dataclass(frozen=True)
+class Harness:
+    """A libFuzzer harness: its source, the model and FMI version it drives, its inputs and
+    its share of the fuzz time of `build.py fuzz` without --harness."""
+    name: str
+    source: Path
+    model: str       # model identifier
+    api: str         # "fmi2" or "fmi3": the FMI layer it is linked with
+    corpus: Path
+    regressions: Path
+    share: float
+
+
+HARNESSES = {h.name: h for h in [
+    Harness("fmi2", FUZZ_DIR / "fuzz_fmi2.c", "CartPole", "fmi2", FUZZ_DIR / "corpus", FUZZ_DIR / "regressions",
+            0.4),
+    Harness("fmi3", FUZZ_DIR / "fuzz_fmi3.c", "CartPole", "fmi3", FUZZ_DIR / "fmi3" / "corpus",
+            FUZZ_DIR / "fmi3" / "regressions", 0.4),
+    Harness("controller", FUZZ_DIR / "fuzz_fmi2.c", "CartPoleController", "fmi2", FUZZ_DIR / "controller" / "corpus",
+            FUZZ_DIR / "controller" / "regressions", 0.2),
+]}
+# the FMI 2.0 harness of CartPole, as before there were several
+FUZZ_HARNESS = HARNESSES["fmi2"].source
+FUZZ_CORPUS = HARNESSES["fmi2"].corpus
+FUZZ_REGRESSIONS = HARNESSES["fmi2"].regressions
 
 COMMON_SANITIZE = ["-g", "-O1", "-fno-omit-frame-pointer"]
 # kind -> (folder under build/ and dist/, compiler flags, runtime libraries the binaries may need)
@@ -55,6 +84,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="build sanitized FMUs into dist/sanitize/ (address: ASan+UBSan, the default) "
                              "or dist/tsan/ (thread)")
     parser.add_argument("--seconds", type=int, default=60, help="fuzz: how long to fuzz (0: build and replay only)")
+    parser.add_argument("--harness", choices=[*HARNESSES, "all"], default="all",
+                        help="fuzz: the harness (all: each for its share of --seconds)")
     parser.add_argument("--integrator", choices=INTEGRATORS, default="cvode",
                         help="fuzz: the sources (cvode: as the binaries, CVODE for integrator = 2; portable: as "
                              "source builds, without CVODE)")
@@ -66,7 +97,11 @@ def requested(args: argparse.Namespace) -> bool:
 
 def main(args: argparse.Namespace, build: ModuleType, cc: str, fmi_include: Path) -> int:
     if args.target == "fuzz":
-        return fuzz(build, cc, args.seconds, args.integrator)
+        names = list(HARNESSES) if args.harness == "all" else [args.harness]
+        for name in names:
+            share = 1.0 if len(names) == 1 else HARNESSES[name].share
+            fuzz(build, cc, round(args.seconds * share), args.integrator, HARNESSES[name])
+        return 0
     build_variant(build, args.sanitize, cc, fmi_include)
     return 0
 
@@ -171,22 +206,51 @@ def fuzz_dir(integrator: str = "cvode") -> Path:
     return ROOT / "build" / ("fuzz" if integrator == "cvode" else f"fuzz-{integrator}")
 
 
-def _cartpole_sources(build: ModuleType, integrator: str) -> tuple[list[Path], list[str], list[str]]:
-    """CartPole's C sources (with freshly generated tables), compiler flags, link arguments."""
-    model = next(m for m in build.MODELS if m.identifier == "CartPole")
-    gen_dir = fuzz_dir(integrator) / "gen"
+def _fmi3_defines(build: ModuleType, model) -> list[str]:
+    """What fuzz_fmi3.c knows of the model, from its FMI 3.0 model description: the
+    instantiation token, the identifier, the number of continuous states, and one letter
+    per value reference (the legend is in fuzz_fmi3.c)."""
+    root = ET.fromstring(fmi3_description.model_description(model.xml))
+    kinds = {}
+    for v in root.find("ModelVariables"):
+        letter = {"Int64": "e", "Enumeration": "e", "Int32": "i", "Boolean": "b"}.get(v.tag)
+        if v.tag == "Float64":
+            letter = {"parameter": "p", "input": "u", "independent": "t"}.get(v.get("causality"), "f")
+        if letter is None:
+            raise build.BuildError(f"fuzz_fmi3.c knows no {v.tag} variables ({v.get('name')})")
+        kinds[int(v.get("valueReference"))] = letter
+    if sorted(kinds) != list(range(len(kinds))):
+        raise build.BuildError("fuzz_fmi3.c expects the value references 0 .. n - 1")
+    states = len(root.findall("ModelStructure/ContinuousStateDerivative"))
+    letters = "".join(kinds[k] for k in sorted(kinds))
+    return [f'-DFUZZ_TOKEN="{root.get("instantiationToken")}"', f'-DFUZZ_IDENTIFIER="{model.identifier}"',
+            f"-DFUZZ_STATES={states}", f'-DFUZZ_VARIABLES="{letters}"']
+
+
+def _harness_sources(build: ModuleType, harness: Harness, integrator: str) -> tuple[list[Path], list[str], list[str]]:
+    """The C sources of the harness's model and FMI layer (with freshly generated tables),
+    compiler flags, link arguments."""
+    model = next(m for m in build.MODELS if m.identifier == harness.model)
+    gen_dir = fuzz_dir(integrator) / "gen" / model.identifier
     parsed = build.codegen.generate(model.xml, gen_dir)
-    sources = build.model_sources(model, parsed, gen_dir)
-    includes = [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers()]),
-                f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
-    if integrator == "portable":
-        return sources, includes, ["-lm"]
+    includes, link = [], ["-lm"]
+    if harness.api == "fmi3":
+        model = build.portability.fmi3_model(build, model)
+        sources = build.portability.resolve(model, fmi3_description.api_sources(parsed.source_files), gen_dir)
+        includes = _fmi3_defines(build, model)
+        link.insert(0, "-Wl,--wrap=calloc")  # fuzz_fmi3.c's failing calloc: FMI 3.0 has no allocator callbacks
+    else:
+        sources = build.model_sources(model, parsed, gen_dir)
+    includes += [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, build.fmi_headers(), FUZZ_DIR]),
+                 f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
+    if integrator == "portable" or not model.needs_cvode:
+        return sources, includes, link
     # what the shipped binary compiles: CVODE in place of the stand-in the XML lists
     sources = build.portability.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = build.sundials()
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
-    return sources, includes, [*map(str, archives), "-lm"]
+    return sources, includes, [*map(str, archives), *link]
 
 
 def clang() -> str | None:
@@ -196,26 +260,29 @@ def clang() -> str | None:
     return None
 
 
-def build_fuzzer(build: ModuleType, integrator: str = "cvode") -> Path:
-    """build/fuzz/fuzz_fmi2: libFuzzer + ASan + UBSan, the CartPole sources linked in."""
+def build_fuzzer(build: ModuleType, integrator: str = "cvode", harness: Harness = HARNESSES["fmi2"]) -> Path:
+    """build/fuzz/fuzz_<harness>: libFuzzer + ASan + UBSan, the model's sources linked in."""
     cc = clang()
     if cc is None:
         raise build.BuildError("clang not found: the fuzzer needs it (Debian: apt-get install clang "
                                "libclang-rt-14-dev; scripts/test-sanitize.sh installs them)")
-    sources, flags, link = _cartpole_sources(build, integrator)
-    out = fuzz_dir(integrator) / "fuzz_fmi2"
-    build.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *flags, str(FUZZ_HARNESS), *map(str, sources), "-o", str(out),
-               *link])
+    sources, flags, link = _harness_sources(build, harness, integrator)
+    out = fuzz_dir(integrator) / f"fuzz_{harness.name}"
+    build.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *flags, str(harness.source), *map(str, sources), "-o",
+               str(out), *link])
     build.say(f"fuzzer: {out.relative_to(ROOT)} ({cc}, {integrator})")
     return out
 
 
-def build_replay(build: ModuleType, cc: str, integrator: str = "cvode") -> Path:
-    """build/fuzz/fuzz_fmi2_replay: the harness without libFuzzer (a plain main that runs
-    the given inputs once), ASan + UBSan, with the system compiler: replays need no clang."""
-    sources, flags, link = _cartpole_sources(build, integrator)
-    out = fuzz_dir(integrator) / "fuzz_fmi2_replay"
-    build.run([cc, *FUZZ_FLAGS, *flags, str(FUZZ_HARNESS), str(FUZZ_REPLAY_MAIN), *map(str, sources), "-o",
+def build_replay(build: ModuleType, cc: str, integrator: str = "cvode", harness: Harness = HARNESSES["fmi2"],
+                 extra: list[str] = (), out: Path | None = None) -> Path:
+    """build/fuzz/fuzz_<harness>_replay: the harness without libFuzzer (a plain main that
+    runs the given inputs once), ASan + UBSan (or `extra` flags, e.g. --coverage, in their
+    place), with the system compiler: replays need no clang."""
+    sources, flags, link = _harness_sources(build, harness, integrator)
+    out = out or fuzz_dir(integrator) / f"fuzz_{harness.name}_replay"
+    base = [f for f in FUZZ_FLAGS if not f.startswith("-fsanitize")] if extra else FUZZ_FLAGS
+    build.run([cc, *base, *extra, *flags, str(harness.source), str(FUZZ_REPLAY_MAIN), *map(str, sources), "-o",
                str(out), *link])
     build.say(f"fuzz replay: {out.relative_to(ROOT)} ({cc}, {integrator})")
     return out
@@ -279,23 +346,25 @@ def replay(binary: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
                           env=sanitizer_env(), timeout=600)
 
 
-def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode") -> int:
-    replay_binary = build_replay(build, cc, integrator)
-    result = replay(replay_binary, [FUZZ_CORPUS, FUZZ_REGRESSIONS])
+def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode",
+         harness: Harness = HARNESSES["fmi2"]) -> int:
+    replay_binary = build_replay(build, cc, integrator, harness)
+    result = replay(replay_binary, [harness.corpus, harness.regressions])
     print(result.stdout + result.stderr, end="")
     if result.returncode != 0:
-        raise build.BuildError("the seed corpus or a regression input fails (see above)")
+        raise build.BuildError(f"{harness.name}: the seed corpus or a regression input fails (see above)")
     if seconds <= 0:
         return 0
-    binary = build_fuzzer(build, integrator)
-    work = fuzz_dir(integrator)
+    binary = build_fuzzer(build, integrator, harness)
+    # the working corpus and the findings of each harness apart (fmi2's where they always were)
+    work = fuzz_dir(integrator) / ("" if harness.name == "fmi2" else harness.name)
     corpus, artifacts = work / "corpus", work / "artifacts"
     corpus.mkdir(parents=True, exist_ok=True)
     artifacts.mkdir(parents=True, exist_ok=True)
     cmd = [str(binary), f"-max_total_time={seconds}", f"-timeout={FUZZ_TIMEOUT_SECONDS}",
            f"-max_len={FUZZ_MAX_LEN}", "-rss_limit_mb=2048", "-print_final_stats=1",
-           f"-artifact_prefix={artifacts}/", str(corpus), str(FUZZ_CORPUS), str(FUZZ_REGRESSIONS)]
-    build.say(f"fuzzing for {seconds} s: {' '.join(cmd)}")
+           f"-artifact_prefix={artifacts}/", str(corpus), str(harness.corpus), str(harness.regressions)]
+    build.say(f"fuzzing {harness.name} for {seconds} s: {' '.join(cmd)}")
     env = sanitizer_env()
     start = time.monotonic()
     process = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -303,15 +372,15 @@ def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode") ->
     log = process.stdout + process.stderr
     (work / "fuzz.log").write_text(log)
     stats = summarize(log)
-    build.say(f"fuzz: {elapsed:.0f} s, {stats}")
+    build.say(f"fuzz {harness.name}: {elapsed:.0f} s, {stats}")
     if process.returncode != 0:
         print(log[-6000:])
         crashes = sorted(artifacts.iterdir())
         raise build.BuildError(
-            f"the fuzzer failed (exit code {process.returncode}); inputs: "
+            f"the fuzzer {harness.name} failed (exit code {process.returncode}); inputs: "
             f"{', '.join(str(p.relative_to(ROOT)) for p in crashes) or 'none'}. Reproduce with "
             f"{replay_binary.relative_to(ROOT)} <input> (FUZZ_TRACE=1 prints the calls), fix, then add the "
-            f"input to tests/fuzz/regressions/")
+            f"input to {harness.regressions.relative_to(ROOT)}/")
     return 0
 
 

@@ -32,66 +32,14 @@
 
 #include "fmi2Functions.h"
 #include "fmu_model.h"
+#include "fuzz_common.h"
 
 #define MAX_OPS 64
 #define SLOTS 2
 #define STATES 4
-#define MAX_ARRAY 24
 #define SIM_BUDGET 20.0     /* seconds of simulated time per input, all steps together */
 
-/* ---- reading the input ---- */
-
-typedef struct {
-    const uint8_t *p;
-    size_t n;
-} Input;
-
-static uint8_t u8(Input *in) {
-    if (in->n == 0) return 0;
-    in->n--;
-    return *in->p++;
-}
-
-static uint32_t u32(Input *in) {
-    uint32_t v = 0;
-    for (int k = 0; k < 4; k++) v |= (uint32_t)u8(in) << (8 * k);
-    return v;
-}
-
-static double raw_double(Input *in) {
-    uint64_t v = 0;
-    for (int k = 0; k < 8; k++) v |= (uint64_t)u8(in) << (8 * k);
-    double x;
-    memcpy(&x, &v, sizeof x);
-    return x;
-}
-
-static const double SPECIAL[] = {
-    0.0, -0.0, 1.0, -1.0, 0.5, 0.1, 1e-3, 1e-9, 1e-300, 4.9406564584124654e-324, DBL_MIN, 1e300, DBL_MAX,
-    -DBL_MAX, INFINITY, -INFINITY, NAN, -NAN, 3.0, 3.14159265358979, -3.0, 10.0, 100.0, 1e6, -1e6, 1e154,
-    2.0, 9.81, 1e-12, 1e-6, 0.01, 1e15,
-};
-#define N_SPECIAL (sizeof SPECIAL / sizeof SPECIAL[0])
-
-/* mostly special values and small numbers, sometimes any bit pattern */
-static double real(Input *in) {
-    const uint8_t sel = u8(in);
-    if (sel < 128) return SPECIAL[sel % N_SPECIAL];
-    if (sel < 224) return (double)(int8_t)u8(in) / 16.0;
-    return raw_double(in);
-}
-
-static fmi2ValueReference vr(Input *in) {
-    const uint8_t sel = u8(in);
-    if (sel < 240) return sel % (fmu_model_info.n_real + 3);
-    return sel < 248 ? UINT32_MAX - (sel - 240) : u32(in);
-}
-
-/* an array length: usually small, at most MAX_ARRAY (the harness allocates exactly that) */
-static size_t length(Input *in) {
-    const uint8_t sel = u8(in);
-    return sel < 192 ? sel % 6 : sel % (MAX_ARRAY + 1);
-}
+static fmi2ValueReference vr(Input *in) { return value_reference(in, (uint32_t)fmu_model_info.n_real); }
 
 /* ---- callbacks: logging that records, allocation that can fail ---- */
 
@@ -185,19 +133,6 @@ static void finite_or_abort(const double *values, size_t n, const char *what) {
             abort();
         }
     }
-}
-
-static uint32_t crc32(const unsigned char *bytes, size_t n) {
-    uint32_t crc = 0xFFFFFFFFu;
-    for (size_t i = 0; i < n; i++) {
-        crc ^= bytes[i];
-        for (int k = 0; k < 8; k++) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
-    }
-    return ~crc;
-}
-
-static void put_u32(unsigned char *p, uint32_t v) {
-    for (int k = 0; k < 4; k++) p[k] = (unsigned char)(v >> (8 * k));
 }
 
 static void op_instantiate(Run *run, Input *in, Slot *slot) {
@@ -332,15 +267,27 @@ static void op_do_step(Run *run, Input *in, Slot *slot) {
     CALL(slot, fmi2DoStep, slot->c, t, h, mode & 4 ? fmi2True : fmi2False);
 }
 
+/* the model's Real inputs (at most MAX_INPUTS), in value-reference order */
+#define MAX_INPUTS 4
+
+static size_t real_inputs(fmi2ValueReference inputs[MAX_INPUTS]) {
+    size_t n = 0;
+    for (size_t k = 0; k < fmu_model_info.n_variables && n < MAX_INPUTS; k++) {
+        const FmuVariable *v = &fmu_model_info.variables[k];
+        if (v->type == FMU_REAL && v->causality == FMU_INPUT) inputs[n++] = v->vr;
+    }
+    return n;
+}
+
 /* a few valid steps with the inputs changing: reaches deeper states in few bytes */
 static void op_simulate(Run *run, Input *in, Slot *slot) {
     const int n = 1 + u8(in) % 8;
-    const fmi2ValueReference tau[2] = {15, 16};
+    fmi2ValueReference inputs[MAX_INPUTS];
+    const size_t n_inputs = real_inputs(inputs);
     for (int k = 0; k < n; k++) {
-        double values[2];
-        values[0] = real(in);
-        values[1] = real(in);
-        CALL(slot, fmi2SetReal, slot->c, tau, 2, values);
+        double values[MAX_INPUTS];
+        for (size_t i = 0; i < n_inputs; i++) values[i] = real(in);
+        CALL(slot, fmi2SetReal, slot->c, inputs, n_inputs, values);
         if (slot->co_simulation) {
             const double h = 0.01 * (1 + u8(in) % 50);
             if (h > run->budget) return;
@@ -475,43 +422,12 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
     }
     case 4: {
         /* mutate the last serialized bytes (or take raw bytes), then maybe repair them */
-        size_t n = run->bytes && !(which & 0x40) ? run->n_bytes : length(in) * 8;
-        const uint8_t edits = u8(in) % 8, repair = u8(in);
-        if (repair & 4) n = n > 0 ? n - 1 - u8(in) % (n < 8 ? n : 8) : 0;
-        else if (repair & 8) n += 1 + u8(in) % 8;
-        unsigned char *bytes = calloc(n + 1, 1);
-        if (run->bytes && !(which & 0x40)) memcpy(bytes, run->bytes, n < run->n_bytes ? n : run->n_bytes);
-        else
-            for (size_t k = 0; k < n; k++) bytes[k] = u8(in);
-        /* the layout of fmu_state.h: a header, interface, life-cycle state, flags, 5 times, the Reals */
-        const size_t header = 8 + 4 + 4 + 2 + strlen(fmu_model_info.model_identifier) + 2 +
-                              strlen(fmu_model_info.guid);
-        for (uint8_t e = 0; e < edits && n > 0; e++) {
-            size_t at = (size_t)u8(in) * 3 % n;
-            const uint8_t how = u8(in);
-            if (how >= 200) {
-                /* a field: life-cycle state, flags, a time, or a Real value */
-                const size_t field = u8(in) % (7 + fmu_model_info.n_real);
-                at = field == 0 ? header + 4 : field == 1 ? header + 8 : header + 12 + 8 * (field - 2);
-                if (field >= 7) at += 4;  /* past the count of Reals */
-                if (field <= 1 && at + 4 <= n) put_u32(bytes + at, field == 0 ? 1u << (u8(in) % 11) : u8(in) % 4);
-                else if (field > 1 && at + 8 <= n) {
-                    const double x = real(in);
-                    memcpy(bytes + at, &x, 8);
-                }
-            } else if (how < 96) {
-                bytes[at] = u8(in);
-            } else if (how < 160 && at + 8 <= n) {
-                const double x = real(in);
-                memcpy(bytes + at, &x, 8);
-            } else if (at + 4 <= n) {
-                put_u32(bytes + at, u32(in));
-            }
-        }
-        if ((repair & 1) && n >= 16) put_u32(bytes + 12, (uint32_t)n);
-        if ((repair & 2) && n >= 4) put_u32(bytes + n - 4, crc32(bytes, n - 4));
-        CALL(slot, fmi2DeSerializeFMUstate, slot->c, null ? NULL : (fmi2Byte *)bytes, n,
-             (repair & 0x80) ? NULL : state);
+        size_t n;
+        bool null_state;
+        const size_t header = state_header_length(fmu_model_info.model_identifier, fmu_model_info.guid);
+        unsigned char *bytes = mutated_state(in, which, run->bytes, run->n_bytes, header, fmu_model_info.n_real,
+                                             &n, &null_state);
+        CALL(slot, fmi2DeSerializeFMUstate, slot->c, null ? NULL : (fmi2Byte *)bytes, n, null_state ? NULL : state);
         if (last_status == fmi2OK) run->interface[index] = slot->co_simulation;
         free(bytes);
         break;
@@ -581,7 +497,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     /* start with an instance of the interface the first byte chooses, initialized or not */
     const uint8_t first = u8(&in);
     Slot *slot = &run.slots[0];
-    slot->co_simulation = first & 1;
+    /* a model without Model Exchange (CartPoleController) always starts in Co-Simulation */
+    slot->co_simulation = (first & 1) || !fmu_model_info.model_exchange;
     slot->logs = true;
     slot->c = fmi2Instantiate("fuzz", slot->co_simulation ? fmi2CoSimulation : fmi2ModelExchange,
                               fmu_model_info.guid, NULL, &CALLBACKS, fmi2False, fmi2False);
