@@ -193,7 +193,7 @@ static fmi3Instance instantiate(Slot *slot, Kind kind, const char *name, const c
 static void op_instantiate(Input *in, Slot *slot) {
     const uint8_t flags = u8(in), more = u8(in);
     if (slot->c) fmi3FreeInstance(slot->c);
-    const Kind kind = (Kind)(flags % 3);
+    const Kind kind = (Kind)((flags & 3) % 3);
     const char *name = (flags & 0x18) == 0x18 ? NULL : (flags & 0x18) == 0x10 ? "" : "fuzz";
     const char *token = flags & 0x20 ? "{not-the-token}" : more & 0x10 ? NULL : FUZZ_TOKEN;
     const bool logs = !(flags & 0x40);
@@ -663,7 +663,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
      * bit 3 then continuous-time mode (ME) or step mode (CS with event mode) */
     const uint8_t first = u8(&in);
     Slot *slot = &run.slots[0];
-    slot->c = instantiate(slot, (Kind)(first % 3), "fuzz", FUZZ_TOKEN, true, fmi3False, 0);
+    slot->c = instantiate(slot, (Kind)((first & 3) % 3), "fuzz", FUZZ_TOKEN, true, fmi3False, 0);
     if (!slot->c) abort();
     if (first & 4) {
         CALL(slot, fmi3EnterInitializationMode, slot->c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
