@@ -3,8 +3,9 @@
 #   1. the FMUs built with AddressSanitizer + UndefinedBehaviorSanitizer (dist/sanitize/) and the
 #      whole pytest suite run against them (FMPy loads them into python: the ASan runtime is
 #      preloaded); any sanitizer report, in pytest or in a process it starts, fails the run;
-#   2. the libFuzzer harness tests/fuzz/fuzz_fmi2.c for FUZZ_SECONDS (default 60): any crash,
-#      sanitizer report, leak or timeout fails the run.
+#   2. the libFuzzer harnesses (tests/fuzz/: FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of
+#      CartPoleController) for FUZZ_SECONDS together (default 60; 40 %, 40 %, 20 % of it, the shares
+#      of tools/hardening.py's HARNESSES): any crash, sanitizer report, leak or timeout fails the run.
 # Installs what is missing (scripts/setup.sh, then clang and its fuzzer runtime with apt-get).
 #   bash scripts/test-sanitize.sh [pytest arguments]      FUZZ_SECONDS=0 skips the fuzzing
 set -euo pipefail
@@ -46,6 +47,7 @@ CARTPOLE_DIST=dist/sanitize .venv/bin/python tools/hardening.py run-sanitized bu
     "$@" tests
 
 if [ "${FUZZ_SECONDS:-60}" -gt 0 ]; then
-    .venv/bin/python build.py fuzz --seconds "${FUZZ_SECONDS:-60}"
+    # every harness, each for its share of the seconds
+    .venv/bin/python build.py fuzz --harness all --seconds "${FUZZ_SECONDS:-60}"
 fi
 echo "[sanitize] all clean"

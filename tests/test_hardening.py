@@ -2,8 +2,9 @@
 binary of the FMU under test and drives the FMI 2.0 API directly (life cycles, many
 instances, 10 000 instantiate/free cycles, every call in every forbidden state, bad
 arguments, 8 threads bit for bit against one, a 10^6-step soak), run plain, under
-valgrind and under ThreadSanitizer; the fuzz harness's seed corpus and regression inputs
-replayed under ASan + UBSan; and positive controls showing that a sanitizer report
+valgrind and under ThreadSanitizer; the seed corpora and regression inputs of the fuzz
+harnesses (FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of CartPoleController) replayed under
+ASan + UBSan; and positive controls showing that a sanitizer report
 really fails a run.
 
 With CARTPOLE_DIST=dist/sanitize (scripts/test-sanitize.sh) the driver and the binary
@@ -148,33 +149,76 @@ def test_threads_under_thread_sanitizer(tsan_build):
     assert summary and summary[1] == 0, text
 
 
-@pytest.fixture(scope="session")
-def replay_binary(toolchain) -> Path:
-    cc, _ = toolchain
-    return hardening.build_replay(build, cc)
+@pytest.fixture(scope="session", params=list(hardening.HARNESSES))
+def harness(request) -> "hardening.Harness":
+    return hardening.HARNESSES[request.param]
 
 
-def test_fuzz_corpus_and_regressions_replay(replay_binary):
+def test_fuzz_corpus_and_regressions_replay(harness, toolchain):
     """Every seed and every input that once found a bug runs clean under ASan + UBSan and the
-    harness's own checks (tests/fuzz/regressions/: see tests/fuzz/README.md)."""
-    regressions = sorted(p for p in hardening.FUZZ_REGRESSIONS.iterdir() if p.is_file())
-    seeds = sorted(p for p in hardening.FUZZ_CORPUS.iterdir() if p.is_file())
+    harness's own checks, for each harness (fmi2, fmi3: CartPole; controller: CartPoleController;
+    tests/fuzz/README.md)."""
+    cc, _ = toolchain
+    binary = hardening.build_replay(build, cc, harness=harness)
+    regressions = sorted(p for p in harness.regressions.iterdir() if p.is_file())
+    seeds = sorted(p for p in harness.corpus.iterdir() if p.is_file())
     assert regressions and seeds
-    out = hardening.replay(replay_binary, [hardening.FUZZ_CORPUS, hardening.FUZZ_REGRESSIONS])
+    out = hardening.replay(binary, [harness.corpus, harness.regressions])
     text = out.stdout + out.stderr
     assert out.returncode == 0, text
     assert f"replayed {len(regressions) + len(seeds)} inputs" in text, text
 
 
-def test_fuzzer_runs(toolchain, tmp_path):
-    """A short libFuzzer run (the 60 s one is in scripts/test-sanitize.sh)."""
+def test_fmi3_harness_knows_the_model_description():
+    """What the build tells fuzz_fmi3.c of CartPole (one letter per value reference) agrees
+    with the FMI 3.0 model description of the FMU, as FMPy reads it."""
+    import fmpy
+
+    fmu = ROOT / "dist" / "fmi3" / "CartPole.fmu"
+    if not fmu.exists():
+        pytest.skip(f"{fmu} not built")
+    md = fmpy.read_model_description(str(fmu))
+    defines = dict(d[2:].split("=", 1) for d in hardening._fmi3_defines(build, next(
+        m for m in build.MODELS if m.identifier == "CartPole")))
+    letters = defines["FUZZ_VARIABLES"].strip('"')
+    expected = {}
+    for v in md.modelVariables:
+        if v.type == "Float64":
+            expected[v.valueReference] = {"parameter": "p", "input": "u", "independent": "t"}.get(v.causality, "f")
+        else:
+            expected[v.valueReference] = {"Enumeration": "e", "Int64": "e", "Int32": "i", "Boolean": "b"}[v.type]
+    assert letters == "".join(expected[k] for k in range(len(expected)))
+    assert defines["FUZZ_TOKEN"].strip('"') == md.guid
+    assert int(defines["FUZZ_STATES"]) == len(md.derivatives) == 4
+
+
+@pytest.mark.xfail(strict=True, reason="open bug (ode_explicit.c): the step-size proposal a tiny step leaves "
+                   "behind is carried into the next step, whose minimum-step test then fails")
+def test_a_normal_step_after_a_tiny_one(make_instance):
+    """Seen in the fuzz traces (corpus step_sizes, both FMI versions): after a successful
+    fmi2DoStep of 1e-300 s, a step of 10 ms from the reached time fails with "the step size
+    fell to 1e-299 ... the derivatives are too large", at rest with zero inputs."""
+    fmu, logger = make_instance("CS")
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 1e-300)
+    fmu.doStep(1e-300, 0.01)   # FMPy raises on fmi2Error
+    assert "fell to" not in logger.text()
+
+
+@pytest.mark.parametrize("name", list(hardening.HARNESSES))
+def test_fuzzer_runs(name, tmp_path):
+    """A short libFuzzer run of each harness (scripts/test-sanitize.sh fuzzes each for its share of
+    60 s)."""
     if hardening.clang() is None:
         pytest.skip("clang is not installed (scripts/test-sanitize.sh installs clang and libclang-rt-*-dev "
                     "and fuzzes for 60 s)")
-    binary = hardening.build_fuzzer(build)
+    harness = hardening.HARNESSES[name]
+    binary = hardening.build_fuzzer(build, harness=harness)
     out = subprocess.run([str(binary), "-runs=3000", f"-timeout={hardening.FUZZ_TIMEOUT_SECONDS}",
                           f"-max_len={hardening.FUZZ_MAX_LEN}", f"-artifact_prefix={tmp_path}/", str(tmp_path),
-                          str(hardening.FUZZ_CORPUS)], capture_output=True, text=True, timeout=600,
+                          str(harness.corpus)], capture_output=True, text=True, timeout=600,
                          env=hardening.sanitizer_env())
     text = out.stdout + out.stderr
     assert out.returncode == 0, text[-4000:]

@@ -342,6 +342,10 @@ FMI3_REGRESSIONS = {
     "fmu_state_nan_time": bytes([CS3_READY]) + state3(0, 0) + state3(3, 0)
     + state3(4, 1, 2, 0b11, *field_edit(2, *r("nan")), *field_edit(6, *r("inf"))) + state3(1, 1) + get3([TIME])
     + step3(0.01),
+    # found by the fuzzer (open: see tests/fuzz/README.md): finite seeds whose sum seed^T J overflows came back as
+    # an infinite adjoint derivative with fmi3OK
+    "adjoint_derivative_overflows": bytes([CS3_READY])
+    + derivative(F3_ADJOINT, [DER_QD2], [Q2], [-1.7976931348623157e308]),
 }
 
 HARNESS_INPUTS = [("corpus", SEEDS), ("regressions", REGRESSIONS), ("fmi3/corpus", FMI3_SEEDS),
