@@ -11,6 +11,8 @@
                                         on any crash, sanitizer report, leak or timeout
     ... fuzz --harness fmi3 --seconds N one harness only, for all N seconds (fmi2, fmi3, controller)
     ... fuzz --integrator portable      the same with the sources of source builds (no CVODE)
+    ... fuzz --coverage                 then the line coverage (gcov) of the FMU's sources by a replay
+                                        of the seeds, the regressions and the corpus the fuzzer grew
 
 The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
 binary check allows for those variants only. A process that loads them without
@@ -86,6 +88,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=int, default=60, help="fuzz: how long to fuzz (0: build and replay only)")
     parser.add_argument("--harness", choices=[*HARNESSES, "all"], default="all",
                         help="fuzz: the harness (all: each for its share of --seconds)")
+    parser.add_argument("--coverage", action="store_true",
+                        help="fuzz: afterwards, print the line coverage of the FMU's sources by the inputs (gcov)")
     parser.add_argument("--integrator", choices=INTEGRATORS, default="cvode",
                         help="fuzz: the sources (cvode: as the binaries, CVODE for integrator = 2; portable: as "
                              "source builds, without CVODE)")
@@ -101,6 +105,9 @@ def main(args: argparse.Namespace, build: ModuleType, cc: str, fmi_include: Path
         for name in names:
             share = 1.0 if len(names) == 1 else HARNESSES[name].share
             fuzz(build, cc, round(args.seconds * share), args.integrator, HARNESSES[name])
+        for name in names if args.coverage else []:
+            for source, (percent, lines) in coverage(build, cc, HARNESSES[name], args.integrator).items():
+                build.say(f"coverage {name}: {source} {percent:.1f} % of {lines} lines")
         return 0
     build_variant(build, args.sanitize, cc, fmi_include)
     return 0
@@ -382,6 +389,32 @@ def fuzz(build: ModuleType, cc: str, seconds: int, integrator: str = "cvode",
             f"{replay_binary.relative_to(ROOT)} <input> (FUZZ_TRACE=1 prints the calls), fix, then add the "
             f"input to {harness.regressions.relative_to(ROOT)}/")
     return 0
+
+
+def coverage(build: ModuleType, cc: str, harness: Harness, integrator: str = "cvode") -> dict[str, tuple[float, int]]:
+    """Line coverage (gcov) of each FMU source of the harness by a replay of its seed corpus, its
+    regressions and the corpus the fuzzer grew: {file name: (percent, lines)}. One process per
+    input, so that an input that aborts loses only its own counts."""
+    work = fuzz_dir(integrator) / "coverage" / harness.name
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True)
+    binary = build_replay(build, cc, integrator, harness, extra=["--coverage", "-O0"], out=work / "replay")
+    grown = fuzz_dir(integrator) / ("" if harness.name == "fmi2" else harness.name) / "corpus"
+    inputs = [p for d in (harness.corpus, harness.regressions, grown) if d.is_dir() for p in sorted(d.iterdir())
+              if p.is_file()]
+    env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+    for path in inputs:
+        subprocess.run([str(binary), str(path)], cwd=work, capture_output=True, env=env, timeout=600)
+    sources, _, _ = _harness_sources(build, harness, integrator)
+    report = subprocess.run(["gcov", "-n", *(str(p) for p in sorted(work.glob("*.gcda")))], cwd=work,
+                            capture_output=True, text=True).stdout
+    names = {p.name for p in sources}
+    found = {}
+    for name, percent, lines in re.findall(r"File '[^']*?([^/']+)'\nLines executed:([\d.]+)% of (\d+)", report):
+        if name in names:
+            found[name] = (float(percent), int(lines))
+    build.say(f"coverage {harness.name}: {len(inputs)} inputs replayed")
+    return found
 
 
 def summarize(log: str) -> str:

@@ -1,9 +1,11 @@
 /* libFuzzer harness of the FMI 2.0 layer: the input bytes become a sequence of FMI
- * calls on up to two instances of CartPole, linked in directly (no dlopen), with
- * arbitrary value references, values (NaN, +-inf, huge, denormal, negative), array
- * sizes, NULL pointers, step sizes and communication points, call orders, FMU states
- * (got, set, serialized, mutated and deserialized, with or without a repaired length
- * and checksum), directional derivatives and failing memory allocators.
+ * calls on up to two instances of the model it is linked with (no dlopen): CartPole
+ * (harness "fmi2") or CartPoleController ("controller", Co-Simulation only), which it
+ * knows from the model's generated variable table (value references, causalities,
+ * inputs, states), with arbitrary value references, values (NaN, +-inf, huge, denormal,
+ * negative), array sizes, NULL pointers, step sizes and communication points, call
+ * orders, FMU states (got, set, serialized, mutated and deserialized, with or without a
+ * repaired length and checksum), directional derivatives and failing memory allocators.
  *
  * Besides the sanitizers, the harness checks the FMU's promises and aborts when one
  * is broken: every call returns a defined status; a call on an instance that returns
@@ -11,15 +13,16 @@
  * state, input, derivative or output, nor a non-finite directional derivative; a
  * state serialized by the FMU deserializes again.
  *
- *   clang -fsanitize=fuzzer,address,undefined ... (python build.py fuzz --seconds N)
- *   build/fuzz/fuzz_fmi2_replay FILE|DIR ...   (the same without libFuzzer, replay_main.c)
+ *   clang -fsanitize=fuzzer,address,undefined ... (python build.py fuzz --harness fmi2|controller --seconds N)
+ *   build/fuzz/fuzz_fmi2_replay FILE|DIR ...   (the same without libFuzzer, replay_main.c;
+ *   build/fuzz/fuzz_controller_replay for the controller)
  *
  * Work per input is bounded: at most MAX_OPS calls; Co-Simulation steps share a budget
  * of simulated time, which one step per input may exceed; and the integrators' limit of
  * internal steps per doStep is lowered from the FMU's to 10^4 (the build defines
  * ODE_MAX_STEPS_PER_CALL, tools/hardening.py): the same failure path, reached in
- * milliseconds instead of seconds. The input may choose either integrator (Integer vr 0,
- * `integrator`); where CVODE is not linked in (--integrator portable), choosing it is
+ * milliseconds instead of seconds. The input may choose either integrator of CartPole
+ * (Integer vr 0, `integrator`); where CVODE is not linked in (--integrator portable), choosing it is
  * refused like any invalid parameter. */
 #include <float.h>
 #include <math.h>
