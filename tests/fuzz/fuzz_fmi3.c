@@ -292,7 +292,7 @@ static void op_other_types(Input *in, Slot *slot) {
         values[k].s = "s";
     }
     const fmi3ValueReference *r = which & 0x80 ? NULL : refs;
-    switch (which % 24) {
+    switch ((which & 0x7F) % 28) {
     case 0: CALL(slot, fmi3GetFloat32, slot->c, r, n, (fmi3Float32 *)values, n); break;
     case 1: CALL(slot, fmi3SetFloat32, slot->c, r, n, (const fmi3Float32 *)values, n); break;
     case 2: CALL(slot, fmi3GetInt8, slot->c, r, n, (fmi3Int8 *)values, n); break;
@@ -316,6 +316,10 @@ static void op_other_types(Input *in, Slot *slot) {
     case 20: CALL(slot, fmi3GetIntervalDecimal, slot->c, r, n, &values->f64, &qualifiers->q); break;
     case 21: CALL(slot, fmi3GetIntervalFraction, slot->c, r, n, &values->u64, &more->u64, &qualifiers->q); break;
     case 22: CALL(slot, fmi3GetShiftDecimal, slot->c, r, n, &values->f64); break;
+    case 23: CALL(slot, fmi3GetShiftFraction, slot->c, r, n, &values->u64, &more->u64); break;
+    case 24: CALL(slot, fmi3SetIntervalDecimal, slot->c, r, n, &values->f64); break;
+    case 25: CALL(slot, fmi3SetIntervalFraction, slot->c, r, n, &values->u64, &more->u64); break;
+    case 26: CALL(slot, fmi3SetShiftDecimal, slot->c, r, n, &values->f64); break;
     default: CALL(slot, fmi3SetShiftFraction, slot->c, r, n, &values->u64, &more->u64); break;
     }
     free(refs);

@@ -289,7 +289,7 @@ FMI3_SEEDS = {
     + get3([Q1], 2) + get3([29, 200, TIME]) + set3([(TIME, 1.0)]) + set3([(E, 1.0)]) + set3([(TAU1, 1.0)], 0x04)
     + set3([(TAU1, "nan")]) + set3([(M1, 1.0)]) + set3([], 2) + get3([], 3),
     "other_types": bytes([CS3_READY]) + b"".join(op(F3_OTHER_TYPES, k, 1, (Q1, INTEGRATOR, TIME, 29)[k % 4])
-                                                  for k in range(24)) + op(F3_OTHER_TYPES, 0x80 | 14, 2)
+                                                  for k in range(28)) + op(F3_OTHER_TYPES, 0x80 | 14, 2)
     + op(F3_OTHER_TYPES, 12, 0),
     "directional": bytes([ME3_READY]) + derivative(F3_DIRECTIONAL, [*DERIVATIVE_VRS, E], [Q2, TAU1], [1.0, 0.5])
     + derivative(F3_DIRECTIONAL, [DER_QD1], [M1], [1.0]) + derivative(F3_DIRECTIONAL, [DER_QD1], [Q1], ["nan"])
