@@ -185,7 +185,8 @@ static fmi3Instance instantiate(Slot *slot, Kind kind, const char *name, const c
     slot->kind = kind;
     slot->logs = logs;
     const fmi3LogMessageCallback log = logs ? logger : NULL;
-    if (kind == MODEL_EXCHANGE) return fmi3InstantiateModelExchange(name, token, NULL, fmi3False, logging_on, NULL, log);
+    if (kind == MODEL_EXCHANGE)
+        return fmi3InstantiateModelExchange(name, token, NULL, fmi3False, logging_on, NULL, log);
     return fmi3InstantiateCoSimulation(name, token, NULL, fmi3False, logging_on, kind == CO_SIMULATION_EVENTS,
                                        fmi3False, n_required ? required : NULL, n_required, NULL, log, NULL);
 }
