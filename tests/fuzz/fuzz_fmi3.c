@@ -22,8 +22,9 @@
  * broken: every call returns a defined status; a call on an instance with a logger that
  * returns fmi3Error has logged an error naming the call; fmi3OK never hands out a
  * non-finite Float64 (but a parameter's), derivative, state, nominal, sensitivity or
- * last successful time; a state the FMU serialized deserializes again in an instance of
- * the same interface.
+ * last successful time; a state the FMU serialized deserializes again in an instance that
+ * must take it (the same kind; Co-Simulation with event mode also takes those of
+ * Co-Simulation without).
  *
  *   python build.py fuzz --harness fmi3 --seconds N
  *   build/fuzz/fuzz_fmi3_replay FILE|DIR ...   (without libFuzzer; FUZZ_TRACE=1 prints the calls)
@@ -128,7 +129,7 @@ typedef struct {
 typedef struct {
     Slot slots[SLOTS];
     fmi3FMUState states[FMU_STATES];
-    int interface[FMU_STATES];  /* of the instance that made each state: 0 ME, 1 CS, -1 unknown */
+    int made_by[FMU_STATES];    /* the Kind of the instance that made (or took) each state, -1: unknown */
     unsigned char *bytes;       /* the last serialized state */
     size_t n_bytes;
     double budget;
@@ -136,6 +137,13 @@ typedef struct {
 } Run;
 
 static bool co_simulation(const Slot *slot) { return slot->kind != MODEL_EXCHANGE; }
+
+/* Must an instance of this kind take a state made by an instance of kind made_by? Those of
+ * its own kind, and Co-Simulation with event mode also the states of Co-Simulation without
+ * (a state saved in event mode is no Co-Simulation state without it: fmu_state_check). */
+static bool takes_states_of(Kind kind, int made_by) {
+    return (int)kind == made_by || (kind == CO_SIMULATION_EVENTS && made_by == CO_SIMULATION);
+}
 
 static void check_status(fmi3Status s) {
     if ((unsigned)s > fmi3Fatal) abort();
@@ -523,7 +531,7 @@ static void op_enter_initialization(Input *in, Slot *slot) {
 
 static void forget_state(Run *run, int index) {
     run->states[index] = NULL;
-    run->interface[index] = -1;
+    run->made_by[index] = -1;
 }
 
 /* FMU states: get, set, free, serialize, and deserialize mutated bytes */
@@ -535,7 +543,7 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
     switch (which % 6) {
     case 0:
         CALL(slot, fmi3GetFMUState, slot->c, null ? NULL : state);
-        if (last_status == fmi3OK) run->interface[index] = co_simulation(slot);
+        if (last_status == fmi3OK) run->made_by[index] = (int)slot->kind;
         break;
     case 1: CALL(slot, fmi3SetFMUState, slot->c, null ? NULL : *state); break;
     case 2:
@@ -556,12 +564,12 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
         free(run->bytes);
         run->bytes = bytes;
         run->n_bytes = size;
-        /* what the FMU serialized, an instance of the same interface deserializes (given memory) */
+        /* what the FMU serialized, an instance that takes such states deserializes (given memory) */
         fmi3FMUState copy = NULL;
         const int errors = log_errors;
         const long countdown = alloc_countdown;
         alloc_countdown = -1;
-        if (run->interface[index] == co_simulation(slot)) {
+        if (takes_states_of(slot->kind, run->made_by[index])) {
             if (fmi3DeserializeFMUState(slot->c, bytes, size, &copy) != fmi3OK) {
                 fprintf(stderr, "a serialized state does not deserialize: %s\n",
                         log_errors > errors ? last_message : "(no message)");
@@ -579,7 +587,7 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
                                              state_header_length(FUZZ_IDENTIFIER, FUZZ_TOKEN), n_float64(), &n,
                                              &null_state);
         CALL(slot, fmi3DeserializeFMUState, slot->c, null ? NULL : bytes, n, null_state ? NULL : state);
-        if (last_status == fmi3OK) run->interface[index] = co_simulation(slot);
+        if (last_status == fmi3OK) run->made_by[index] = (int)slot->kind;
         free(bytes);
         break;
     }
@@ -661,7 +669,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     Run run;
     memset(&run, 0, sizeof run);
     run.budget = SIM_BUDGET;
-    for (int k = 0; k < FMU_STATES; k++) run.interface[k] = -1;
+    for (int k = 0; k < FMU_STATES; k++) run.made_by[k] = -1;
     log_errors = 0;
     last_message[0] = '\0';
     /* first byte: the interface (bits 0-1: ME, CS, CS with event mode), bit 2 initialize,

@@ -342,6 +342,10 @@ FMI3_REGRESSIONS = {
     "fmu_state_nan_time": bytes([CS3_READY]) + state3(0, 0) + state3(3, 0)
     + state3(4, 1, 2, 0b11, *field_edit(2, *r("nan")), *field_edit(6, *r("inf"))) + state3(1, 1) + get3([TIME])
     + step3(0.01),
+    # a false alarm of the harness: a state saved in event mode (Co-Simulation with event mode) serialized by a
+    # Co-Simulation instance without event mode, which rightly does not take it back
+    "harness_event_mode_state_without_event_mode": bytes([CSE3_EVENT_MODE]) + state3(0, 0)
+    + op(F3_INSTANTIATE, CS3, 0, slot=1) + state3(3, 0, slot=1) + state3(5, 0, slot=1) + state3(3, 0),
     # found by the fuzzer (open: see tests/fuzz/README.md): finite seeds whose sum seed^T J overflows came back as
     # an infinite adjoint derivative with fmi3OK
     "adjoint_derivative_overflows": bytes([CS3_READY])
