@@ -837,6 +837,18 @@ def test_derivatives_in_step_mode_and_identity_rows(make3, vr3):
     assert fmu.getDirectionalDerivative([vr3["q1"]], [vr3["q1"]], [2.0]) == [2.0]
 
 
+def test_an_overflowing_adjoint_derivative_is_an_error(make3, vr3):
+    """Found by the fuzzer (tests/fuzz/fmi3/regressions/adjoint_derivative_overflows): finite seeds
+    whose products with the Jacobian overflow gave an infinite sensitivity with fmi3OK."""
+    fmu, log = make3("ME")
+    to_continuous_time(fmu)
+    sens = f64(0)
+    unknowns = vrs(vr3["der(qd1)"], vr3["der(qd2)"])
+    assert status_of(fmu.fmi3GetAdjointDerivative, fmu.component, unknowns, 2, vrs(vr3["q2"]), 1, f64(1e308, 1e308),
+                     2, sens, 1) == FMI3_ERROR
+    assert "the adjoint derivative with respect to q2 is not finite" in log.text(), log.text()
+
+
 def test_derivative_arguments_are_checked(make3, vr3, make_controller3):
     fmu, log = make3("ME")
     to_continuous_time(fmu)

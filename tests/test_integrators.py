@@ -257,3 +257,25 @@ def test_integrator_statistics_are_logged_only_when_asked(fmu_path, tmp_path):
     steps, rejected, rhs, _, _ = _integrator_log(log)
     assert rhs == 6 * (steps + rejected) + 1
     fmu.freeInstance()
+
+
+def test_a_normal_step_after_a_tiny_one(fmu_path, tmp_path, integrator=EXPLICIT):
+    """Found by the fuzzer (traces of its step_sizes seed): a step of 1e-300 s left a step-size
+    proposal that no later interval can resolve, and the next 10 ms step failed with "the step
+    size fell to 1e-299". It must estimate afresh and land where a run without the tiny step does.
+    (CVODE refuses the 1e-300 s step itself, with fmi2Error and its message "tstop = 1e-300 is
+    behind current t = 0".)"""
+    runs = []
+    for name, tiny in (("with", True), ("without", False)):
+        fmu, vr, log = _slave(fmu_path, tmp_path, name)
+        _start(fmu, vr, integrator)
+        t = 0.0
+        if tiny:
+            fmu.doStep(0.0, 1e-300)   # FMPy raises on fmi2Error
+            t = 1e-300
+        fmu.doStep(t, 0.01)
+        runs.append(np.array(fmu.getReal([vr[s] for s in STATES])))
+        assert "fell to" not in log.text()
+        fmu.terminate()
+        fmu.freeInstance()
+    assert np.max(np.abs(runs[0] - runs[1])) < 1e-9

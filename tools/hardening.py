@@ -6,10 +6,11 @@ BuildConfig (tools/buildconfig.py).
                                         build/sanitize/test/{libmechanics.so,fmu_driver}); dist/*.fmu
                                         is left as it is
     python build.py --sanitize=thread   the same with TSan into dist/tsan/, build/tsan/
-    python build.py fuzz --seconds N    build the libFuzzer harness tests/fuzz/fuzz_fmi2.c (clang) and
-                                        its libFuzzer-free replay build (cc), replay tests/fuzz/regressions,
-                                        then fuzz for N seconds from tests/fuzz/corpus; fails on any
-                                        crash, sanitizer report, leak or timeout
+    python build.py fuzz --seconds N    build the libFuzzer harnesses of HARNESSES (clang) and their
+                                        libFuzzer-free replay builds (cc), replay each one's seed corpus
+                                        and regressions, then fuzz each for its share of N seconds; fails
+                                        on any crash, sanitizer report, leak or timeout
+    ... fuzz --harness fmi3 --seconds N one harness only, for all N seconds (fmi2, fmi3, controller)
     ... fuzz --integrator portable      the same with the sources of source builds (no CVODE)
 
 The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
@@ -26,9 +27,12 @@ import re
 import shutil
 import subprocess
 import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import codegen
+import fmi3_description
 import fmu_build
 import portability
 import ssp_writer
@@ -38,10 +42,33 @@ from buildconfig import BuildConfig, BuildError
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"
 FUZZ_DIR = ROOT / "tests" / "fuzz"
-FUZZ_HARNESS = FUZZ_DIR / "fuzz_fmi2.c"
 FUZZ_REPLAY_MAIN = FUZZ_DIR / "replay_main.c"
-FUZZ_CORPUS = FUZZ_DIR / "corpus"
-FUZZ_REGRESSIONS = FUZZ_DIR / "regressions"
+
+@dataclass(frozen=True)
+class Harness:
+    """A libFuzzer harness: its source, the model and FMI version it drives, its inputs and
+    its share of the fuzz time of `build.py fuzz` without --harness."""
+    name: str
+    source: Path
+    model: str       # model identifier
+    api: str         # "fmi2" or "fmi3": the FMI layer it is linked with
+    corpus: Path
+    regressions: Path
+    share: float
+
+
+HARNESSES = {h.name: h for h in [
+    Harness("fmi2", FUZZ_DIR / "fuzz_fmi2.c", "CartPole", "fmi2", FUZZ_DIR / "corpus", FUZZ_DIR / "regressions",
+            0.4),
+    Harness("fmi3", FUZZ_DIR / "fuzz_fmi3.c", "CartPole", "fmi3", FUZZ_DIR / "fmi3" / "corpus",
+            FUZZ_DIR / "fmi3" / "regressions", 0.4),
+    Harness("controller", FUZZ_DIR / "fuzz_fmi2.c", "CartPoleController", "fmi2", FUZZ_DIR / "controller" / "corpus",
+            FUZZ_DIR / "controller" / "regressions", 0.2),
+]}
+# the FMI 2.0 harness of CartPole, as before there were several
+FUZZ_HARNESS = HARNESSES["fmi2"].source
+FUZZ_CORPUS = HARNESSES["fmi2"].corpus
+FUZZ_REGRESSIONS = HARNESSES["fmi2"].regressions
 
 COMMON_SANITIZE = ["-g", "-O1", "-fno-omit-frame-pointer"]
 # kind -> (folder under build/ and dist/, compiler flags, runtime libraries the binaries may need)
@@ -62,6 +89,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="build sanitized FMUs into dist/sanitize/ (address: ASan+UBSan, the default) "
                              "or dist/tsan/ (thread)")
     parser.add_argument("--seconds", type=int, default=60, help="fuzz: how long to fuzz (0: build and replay only)")
+    parser.add_argument("--harness", choices=[*HARNESSES, "all"], default="all",
+                        help="fuzz: the harness (all: each for its share of --seconds)")
+    parser.add_argument("--coverage", action="store_true",
+                        help="fuzz: afterwards, print the line coverage of the FMU's sources by the inputs (gcov)")
     parser.add_argument("--integrator", choices=INTEGRATORS, default="cvode",
                         help="fuzz: the sources (cvode: as the binaries, CVODE for integrator = 2; portable: as "
                              "source builds, without CVODE)")
@@ -73,7 +104,14 @@ def requested(args: argparse.Namespace) -> bool:
 
 def main(args: argparse.Namespace, config: BuildConfig) -> int:
     if args.target == "fuzz":
-        return fuzz(config, args.seconds, args.integrator)
+        names = list(HARNESSES) if args.harness == "all" else [args.harness]
+        for name in names:
+            share = 1.0 if len(names) == 1 else HARNESSES[name].share
+            fuzz(config, round(args.seconds * share), args.integrator, HARNESSES[name])
+        for name in names if args.coverage else []:
+            for source, (percent, lines) in coverage(config, HARNESSES[name], args.integrator).items():
+                config.say(f"coverage {name}: {source} {percent:.1f} % of {lines} lines")
+        return 0
     build_variant(config, args.sanitize)
     return 0
 
@@ -161,22 +199,51 @@ def fuzz_dir(integrator: str = "cvode") -> Path:
     return ROOT / "build" / ("fuzz" if integrator == "cvode" else f"fuzz-{integrator}")
 
 
-def _cartpole_sources(config: BuildConfig, integrator: str) -> tuple[list[Path], list[str], list[str]]:
-    """CartPole's C sources (with freshly generated tables), compiler flags, link arguments."""
-    model = config.model("CartPole")
-    gen_dir = fuzz_dir(integrator) / "gen"
+def _fmi3_defines(model) -> list[str]:
+    """What fuzz_fmi3.c knows of the model, from its FMI 3.0 model description: the
+    instantiation token, the identifier, the number of continuous states, and one letter
+    per value reference (the legend is in fuzz_fmi3.c)."""
+    root = ET.fromstring(fmi3_description.model_description(model.xml))
+    kinds = {}
+    for v in root.find("ModelVariables"):
+        letter = {"Int64": "e", "Enumeration": "e", "Int32": "i", "Boolean": "b"}.get(v.tag)
+        if v.tag == "Float64":
+            letter = {"parameter": "p", "input": "u", "independent": "t"}.get(v.get("causality"), "f")
+        if letter is None:
+            raise BuildError(f"fuzz_fmi3.c knows no {v.tag} variables ({v.get('name')})")
+        kinds[int(v.get("valueReference"))] = letter
+    if sorted(kinds) != list(range(len(kinds))):
+        raise BuildError("fuzz_fmi3.c expects the value references 0 .. n - 1")
+    states = len(root.findall("ModelStructure/ContinuousStateDerivative"))
+    letters = "".join(kinds[k] for k in sorted(kinds))
+    return [f'-DFUZZ_TOKEN="{root.get("instantiationToken")}"', f'-DFUZZ_IDENTIFIER="{model.identifier}"',
+            f"-DFUZZ_STATES={states}", f'-DFUZZ_VARIABLES="{letters}"']
+
+
+def _harness_sources(config: BuildConfig, harness: Harness, integrator: str) -> tuple[list[Path], list[str], list[str]]:
+    """The C sources of the harness's model and FMI layer (with freshly generated tables),
+    compiler flags, link arguments."""
+    model = config.model(harness.model)
+    gen_dir = fuzz_dir(integrator) / "gen" / model.identifier
     parsed = codegen.generate(model.xml, gen_dir)
-    sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
-    includes = [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include]),
-                f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
-    if integrator == "portable":
-        return sources, includes, ["-lm"]
+    includes, link = [], ["-lm"]
+    if harness.api == "fmi3":
+        model = portability.fmi3_model(config, model)
+        sources = portability.model_sources(config, model, fmi3_description.api_sources(parsed.source_files), gen_dir)
+        includes = _fmi3_defines(model)
+        link.insert(0, "-Wl,--wrap=calloc")  # fuzz_fmi3.c's failing calloc: FMI 3.0 has no allocator callbacks
+    else:
+        sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+    includes += [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include, FUZZ_DIR]),
+                 f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
+    if integrator == "portable" or not model.needs_cvode:
+        return sources, includes, link
     # what the shipped binary compiles: CVODE in place of the stand-in the XML lists
     sources = portability.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = toolchain.sundials()
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
-    return sources, includes, [*map(str, archives), "-lm"]
+    return sources, includes, [*map(str, archives), *link]
 
 
 def clang() -> str | None:
@@ -186,26 +253,29 @@ def clang() -> str | None:
     return None
 
 
-def build_fuzzer(config: BuildConfig, integrator: str = "cvode") -> Path:
-    """build/fuzz/fuzz_fmi2: libFuzzer + ASan + UBSan, the CartPole sources linked in."""
+def build_fuzzer(config: BuildConfig, integrator: str = "cvode", harness: Harness = HARNESSES["fmi2"]) -> Path:
+    """build/fuzz/fuzz_<harness>: libFuzzer + ASan + UBSan, the model's sources linked in."""
     cc = clang()
     if cc is None:
         raise BuildError("clang not found: the fuzzer needs it (Debian: apt-get install clang "
                                "libclang-rt-14-dev; scripts/test-sanitize.sh installs them)")
-    sources, flags, link = _cartpole_sources(config, integrator)
-    out = fuzz_dir(integrator) / "fuzz_fmi2"
-    config.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *flags, str(FUZZ_HARNESS), *map(str, sources), "-o", str(out),
-               *link])
+    sources, flags, link = _harness_sources(config, harness, integrator)
+    out = fuzz_dir(integrator) / f"fuzz_{harness.name}"
+    config.run([cc, *FUZZ_FLAGS, "-fsanitize=fuzzer", *flags, str(harness.source), *map(str, sources), "-o",
+               str(out), *link])
     config.say(f"fuzzer: {out.relative_to(ROOT)} ({cc}, {integrator})")
     return out
 
 
-def build_replay(config: BuildConfig, integrator: str = "cvode") -> Path:
-    """build/fuzz/fuzz_fmi2_replay: the harness without libFuzzer (a plain main that runs
-    the given inputs once), ASan + UBSan, with the system compiler: replays need no clang."""
-    sources, flags, link = _cartpole_sources(config, integrator)
-    out = fuzz_dir(integrator) / "fuzz_fmi2_replay"
-    config.run([config.cc, *FUZZ_FLAGS, *flags, str(FUZZ_HARNESS), str(FUZZ_REPLAY_MAIN), *map(str, sources), "-o",
+def build_replay(config: BuildConfig, integrator: str = "cvode", harness: Harness = HARNESSES["fmi2"],
+                 extra: list[str] = (), out: Path | None = None) -> Path:
+    """build/fuzz/fuzz_<harness>_replay: the harness without libFuzzer (a plain main that
+    runs the given inputs once), ASan + UBSan (or `extra` flags, e.g. --coverage, in their
+    place), with the system compiler: replays need no clang."""
+    sources, flags, link = _harness_sources(config, harness, integrator)
+    out = out or fuzz_dir(integrator) / f"fuzz_{harness.name}_replay"
+    base = [f for f in FUZZ_FLAGS if not f.startswith("-fsanitize")] if extra else FUZZ_FLAGS
+    config.run([config.cc, *base, *extra, *flags, str(harness.source), str(FUZZ_REPLAY_MAIN), *map(str, sources), "-o",
                str(out), *link])
     config.say(f"fuzz replay: {out.relative_to(ROOT)} ({config.cc}, {integrator})")
     return out
@@ -269,23 +339,25 @@ def replay(binary: Path, inputs: list[Path]) -> subprocess.CompletedProcess:
                           env=sanitizer_env(), timeout=600)
 
 
-def fuzz(config: BuildConfig, seconds: int, integrator: str = "cvode") -> int:
-    replay_binary = build_replay(config, integrator)
-    result = replay(replay_binary, [FUZZ_CORPUS, FUZZ_REGRESSIONS])
+def fuzz(config: BuildConfig, seconds: int, integrator: str = "cvode",
+         harness: Harness = HARNESSES["fmi2"]) -> int:
+    replay_binary = build_replay(config, integrator, harness)
+    result = replay(replay_binary, [harness.corpus, harness.regressions])
     print(result.stdout + result.stderr, end="")
     if result.returncode != 0:
-        raise BuildError("the seed corpus or a regression input fails (see above)")
+        raise BuildError(f"{harness.name}: the seed corpus or a regression input fails (see above)")
     if seconds <= 0:
         return 0
-    binary = build_fuzzer(config, integrator)
-    work = fuzz_dir(integrator)
+    binary = build_fuzzer(config, integrator, harness)
+    # the working corpus and the findings of each harness apart (fmi2's where they always were)
+    work = fuzz_dir(integrator) / ("" if harness.name == "fmi2" else harness.name)
     corpus, artifacts = work / "corpus", work / "artifacts"
     corpus.mkdir(parents=True, exist_ok=True)
     artifacts.mkdir(parents=True, exist_ok=True)
     cmd = [str(binary), f"-max_total_time={seconds}", f"-timeout={FUZZ_TIMEOUT_SECONDS}",
            f"-max_len={FUZZ_MAX_LEN}", "-rss_limit_mb=2048", "-print_final_stats=1",
-           f"-artifact_prefix={artifacts}/", str(corpus), str(FUZZ_CORPUS), str(FUZZ_REGRESSIONS)]
-    config.say(f"fuzzing for {seconds} s: {' '.join(cmd)}")
+           f"-artifact_prefix={artifacts}/", str(corpus), str(harness.corpus), str(harness.regressions)]
+    config.say(f"fuzzing {harness.name} for {seconds} s: {' '.join(cmd)}")
     env = sanitizer_env()
     start = time.monotonic()
     process = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -293,16 +365,42 @@ def fuzz(config: BuildConfig, seconds: int, integrator: str = "cvode") -> int:
     log = process.stdout + process.stderr
     (work / "fuzz.log").write_text(log)
     stats = summarize(log)
-    config.say(f"fuzz: {elapsed:.0f} s, {stats}")
+    config.say(f"fuzz {harness.name}: {elapsed:.0f} s, {stats}")
     if process.returncode != 0:
         print(log[-6000:])
         crashes = sorted(artifacts.iterdir())
         raise BuildError(
-            f"the fuzzer failed (exit code {process.returncode}); inputs: "
+            f"the fuzzer {harness.name} failed (exit code {process.returncode}); inputs: "
             f"{', '.join(str(p.relative_to(ROOT)) for p in crashes) or 'none'}. Reproduce with "
             f"{replay_binary.relative_to(ROOT)} <input> (FUZZ_TRACE=1 prints the calls), fix, then add the "
-            f"input to tests/fuzz/regressions/")
+            f"input to {harness.regressions.relative_to(ROOT)}/")
     return 0
+
+
+def coverage(config: BuildConfig, harness: Harness, integrator: str = "cvode") -> dict[str, tuple[float, int]]:
+    """Line coverage (gcov) of each FMU source of the harness by a replay of its seed corpus, its
+    regressions and the corpus the fuzzer grew: {file name: (percent, lines)}. One process per
+    input, so that an input that aborts loses only its own counts."""
+    work = fuzz_dir(integrator) / "coverage" / harness.name
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True)
+    binary = build_replay(config, integrator, harness, extra=["--coverage", "-O0"], out=work / "replay")
+    grown = fuzz_dir(integrator) / ("" if harness.name == "fmi2" else harness.name) / "corpus"
+    inputs = [p for d in (harness.corpus, harness.regressions, grown) if d.is_dir() for p in sorted(d.iterdir())
+              if p.is_file()]
+    env = {k: v for k, v in os.environ.items() if k != "LD_PRELOAD"}
+    for path in inputs:
+        subprocess.run([str(binary), str(path)], cwd=work, capture_output=True, env=env, timeout=600)
+    sources, _, _ = _harness_sources(config, harness, integrator)
+    report = subprocess.run(["gcov", "-n", *(str(p) for p in sorted(work.glob("*.gcda")))], cwd=work,
+                            capture_output=True, text=True).stdout
+    names = {p.name for p in sources}
+    found = {}
+    for name, percent, lines in re.findall(r"File '[^']*?([^/']+)'\nLines executed:([\d.]+)% of (\d+)", report):
+        if name in names:
+            found[name] = (float(percent), int(lines))
+    config.say(f"coverage {harness.name}: {len(inputs)} inputs replayed")
+    return found
 
 
 def summarize(log: str) -> str:

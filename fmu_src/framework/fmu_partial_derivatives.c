@@ -48,6 +48,11 @@ FmuStatus fmu_adjoint(FmuInstance *inst, const unsigned unknown[], size_t n_unkn
         if (!ok) return fmu_model_failed(inst);
         double sum = 0.0;
         for (size_t i = 0; i < n_unknown; i++) sum += seed[i] * inst->tangent[unknown[i]];
+        if (!isfinite(sum)) {   /* finite seeds whose products with the Jacobian overflow */
+            fmu_log(inst, FMU_LOG_ERROR, "the adjoint derivative with respect to %s is not finite (%g)",
+                    inst->info->variables[known[k]].name, sum);
+            return fmu_model_failed(inst);
+        }
         sensitivity[k] = sum;
     }
     return FMU_OK;

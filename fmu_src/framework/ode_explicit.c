@@ -18,6 +18,9 @@
 #define BETA 0.04
 #define EXPONENT (0.2 - 0.75 * BETA)
 
+/* below this, t + h is t to within a few units of roundoff: no step can be taken */
+static double smallest_step(double t, double t1) { return 16.0 * DBL_EPSILON * fmax(fabs(t), fabs(t1)); }
+
 /* Hairer's stiffness test: h times the estimated Lipschitz constant of the last stages
  * beyond 3.25 (the edge of the stability region) on 15 accepted steps, not interrupted by
  * 6 steps below it, means stability and not accuracy limits the step */
@@ -187,8 +190,10 @@ bool ode_explicit_integrate(OdeExplicit *s, OdeCarry *carry_io, double t0, doubl
     s->last_stage_valid = false;
     memcpy(s->y, x, n * sizeof *x);
     if (!reuse && !evaluate(s, t0, s->y, s->k[0], outcome)) return false;
+    /* a proposal this interval cannot resolve (left by a call over a tiny interval, which
+     * capped it) says nothing about this one: estimate afresh */
     double h = carry.step;
-    if (!(h > 0.0) && !initial_step(s, t0, t1 - t0, rtol, atol, &h, outcome)) return false;
+    if (!(h > smallest_step(t0, t1)) && !initial_step(s, t0, t1 - t0, rtol, atol, &h, outcome)) return false;
     double previous_error = carry.previous_error > 0.0 ? carry.previous_error : 1e-4;
 
     double t = t0;
@@ -205,7 +210,7 @@ bool ode_explicit_integrate(OdeExplicit *s, OdeCarry *carry_io, double t0, doubl
         const bool last = t + 1.01 * h >= t1;
         const double h_natural = h;
         if (last) h = t1 - t;
-        if (!(h > 16.0 * DBL_EPSILON * fmax(fabs(t), fabs(t1)))) {
+        if (!(h > smallest_step(t, t1))) {
             snprintf(outcome->message, sizeof outcome->message,
                      "the step size fell to %g at t = %.17g: the derivatives are too large", h, t);
             return false;
