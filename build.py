@@ -77,8 +77,15 @@ MODELS = [
     ModelBuild(
         identifier="CartPoleController",
         xml=SRC / "controller" / "modelDescription.xml",
-        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "controller"],
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "controller"],
         doc_template=SRC / "controller" / "documentation.html",
+        needs_cvode=False,
+    ),
+    ModelBuild(
+        identifier="CartDoublePoleController",
+        xml=SRC / "cartdoublepole_controller" / "modelDescription.xml",
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "cartdoublepole_controller"],
+        doc_template=SRC / "cartdoublepole_controller" / "documentation.html",
         needs_cvode=False,
     ),
 ]
