@@ -81,6 +81,12 @@ MODELS = [
         doc_template=SRC / "controller" / "documentation.html",
         needs_cvode=False,
     ),
+    ModelBuild(
+        identifier="CartDoublePole",
+        xml=SRC / "cartdoublepole" / "modelDescription.xml",
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "mechanics", SRC / "cartdoublepole"],
+        doc_template=SRC / "cartdoublepole" / "documentation.html",
+    ),
 ]
 
 
