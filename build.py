@@ -82,6 +82,12 @@ MODELS = [
         needs_cvode=False,
     ),
     ModelBuild(
+        identifier="CartDoublePole",
+        xml=SRC / "cartdoublepole" / "modelDescription.xml",
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "mechanics", SRC / "cartdoublepole"],
+        doc_template=SRC / "cartdoublepole" / "documentation.html",
+    ),
+    ModelBuild(
         identifier="CartDoublePoleController",
         xml=SRC / "cartdoublepole_controller" / "modelDescription.xml",
         source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "cartdoublepole_controller"],
