@@ -276,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
                                             args)
             write_fmu(model, parsed, binary, sources, gen_dir, extra=extra)
         say(f"closed loop: packaged {loop_ssp.build_ssp(DIST).relative_to(ROOT)}")
+        double = loop_ssp.build_ssp(DIST, loop_ssp.DOUBLE_SSD, loop_ssp.DOUBLE_SSP_NAME, loop_ssp.DOUBLE_RESOURCES)
+        say(f"closed loop: packaged {double.relative_to(ROOT)}")
         build_test_library(cc)
         hardening.build_driver(sys.modules[__name__], cc, fmi_include)
     except (BuildError, codegen.ModelDescriptionError, loop_ssp.SspError, portability.PortabilityError,

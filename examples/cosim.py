@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Co-simulate the closed loop described by an SSP file (default dist/CartPoleLoop.ssp,
-built from examples/cosim/SystemStructure.ssd by examples/cosim/ssp.py) with a small
+built from examples/cosim/SystemStructure.ssd by examples/cosim/ssp.py; the double inverted
+pendulum's loop is --ssp dist/CartDoublePoleLoop.ssp) with a small
 fixed-step master on FMPy's FMU2Slave API, with libcosim, with Ecos or with an installed OMSimulator.
 
     python examples/cosim.py [--ssp dist/CartPoleLoop.ssp] [--stop-time 10] [--step 0.01]
@@ -84,8 +85,13 @@ def time_grid(t0: float, step: float, steps: int) -> np.ndarray:
 
 def catch_time(result: np.ndarray, prefix: str = "plant.") -> float | None:
     """The first time from which |wrap(q2)| < 0.02 rad and |qd2| < 0.05 rad/s hold to
-    the end of the result; None when they do not hold at the last row."""
-    upright = (np.abs(wrap(result[prefix + "q2"])) < CATCH_ANGLE) & (np.abs(result[prefix + "qd2"]) < CATCH_RATE)
+    the end of the result (and the same for q3, qd3 when the plant has them, as the double
+    pendulum does); None when they do not hold at the last row."""
+    upright = np.ones(len(result), dtype=bool)
+    for angle in ("q2", "q3"):
+        if prefix + angle in result.dtype.names:
+            upright &= (np.abs(wrap(result[prefix + angle])) < CATCH_ANGLE) & \
+                (np.abs(result[prefix + "qd" + angle[1:]]) < CATCH_RATE)
     if not upright[-1]:
         return None
     outside = np.flatnonzero(~upright)

@@ -37,6 +37,12 @@ SSP_NAME = "CartPoleLoop.ssp"
 # the FMUs the loop is made of: archive member -> file name in dist/
 RESOURCES = {"resources/CartPole.fmu": "CartPole.fmu",
              "resources/CartPoleController.fmu": "CartPoleController.fmu"}
+# the second loop, the double inverted pendulum on a cart: build_ssp(dist, DOUBLE_SSD, DOUBLE_SSP_NAME,
+# DOUBLE_RESOURCES)
+DOUBLE_SSD = HERE / "CartDoublePoleLoop.ssd"
+DOUBLE_SSP_NAME = "CartDoublePoleLoop.ssp"
+DOUBLE_RESOURCES = {"resources/CartDoublePole.fmu": "CartDoublePole.fmu",
+                    "resources/CartDoublePoleController.fmu": "CartDoublePoleController.fmu"}
 
 NS = {
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -170,17 +176,19 @@ def result_dtype(description: SystemDescription):
 
 # ---- building ------------------------------------------------------------------------
 
-def build_ssp(dist_dir: Path | str, ssd: Path | str = SSD_SOURCE, name: str = SSP_NAME) -> Path:
+def build_ssp(dist_dir: Path | str, ssd: Path | str = SSD_SOURCE, name: str = SSP_NAME,
+              resources: dict[str, str] = RESOURCES) -> Path:
     """Pack `ssd` (as SystemStructure.ssd) with the FMUs in dist_dir into dist_dir/name,
-    check it with load_ssp and return its path. The archive is byte-for-byte
-    reproducible from its inputs."""
+    check it with load_ssp and return its path. `resources` maps archive members to file
+    names in dist_dir (default: the cart-pole loop's two FMUs). The archive is
+    byte-for-byte reproducible from its inputs."""
     dist = Path(dist_dir)
-    missing = [f for f in RESOURCES.values() if not (dist / f).is_file()]
+    missing = [f for f in resources.values() if not (dist / f).is_file()]
     if missing:
         raise SspError(f"cannot build {name}: {', '.join(str(dist / f) for f in missing)} not found "
                        "(run build.py first)")
     entries = [("SystemStructure.ssd", Path(ssd).read_bytes())]
-    entries += [(member, (dist / f).read_bytes()) for member, f in RESOURCES.items()]
+    entries += [(member, (dist / f).read_bytes()) for member, f in resources.items()]
     out = dist / name
     tmp = out.with_suffix(".ssp.tmp")
     write_zip(tmp, entries)
