@@ -502,3 +502,19 @@ def test_cosim_command_line_runs_the_double_loop(double_ssp, tmp_path):
     assert libcosim.returncode == 0, libcosim.stderr
     assert re.search(r"^libcosim \(jacobi\): caught upright at t = [0-9.]+ s, .*max \|tau1\| = 12\.000 N",
                      libcosim.stdout), libcosim.stdout
+
+
+def test_double_command_writes_plot_and_animations(tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "double.py"), "--stop-time", "5",
+                           "--fall-time", "3", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    settled = re.search(r"both angles within 0\.01 rad from t = ([0-9.]+) s, max \|q1\| = ([0-9.]+) m, "
+                        r"max \|tau1\| = ([0-9.]+) N", done.stdout)
+    assert settled, done.stdout
+    assert float(settled.group(1)) == pytest.approx(1.74, abs=0.01)
+    assert float(settled.group(2)) <= CART_LIMIT and float(settled.group(3)) <= FORCE_LIMIT
+    assert re.search(r"free fall: the first pole passes horizontal at t = [0-9.]+ s", done.stdout), done.stdout
+    from PIL import Image
+    assert Image.open(tmp_path / "double.png").size[0] > 800
+    assert Image.open(tmp_path / "double_balance.gif").n_frames == 101     # 20 fps over 5 s
+    assert Image.open(tmp_path / "double_fall.gif").n_frames == 61         # 20 fps over 3 s
