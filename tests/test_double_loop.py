@@ -518,3 +518,24 @@ def test_double_command_writes_plot_and_animations(tmp_path):
     assert Image.open(tmp_path / "double.png").size[0] > 800
     assert Image.open(tmp_path / "double_balance.gif").n_frames == 101     # 20 fps over 5 s
     assert Image.open(tmp_path / "double_fall.gif").n_frames == 61         # 20 fps over 3 s
+
+
+@pytest.mark.parametrize("name", ["CartDoublePoleController.fmu", "fmi3/CartDoublePoleController.fmu"])
+def test_controller_source_build_is_bit_identical(name, tmp_path):
+    """sources/ alone builds (FMPy's build_platform_binary, -Werror), validates, and computes what
+    the shipped binary computes, bit for bit."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+    from test_source_build import _cmake_on_path, _rebuild
+    _cmake_on_path()
+    rebuilt = _rebuild(DIST / name, tmp_path)
+    assert validate_fmu(str(rebuilt)) == []
+    t = np.linspace(0, 5, 501)
+    signals = np.array(list(zip(t, 0.2 * np.sin(t), 0.3 * np.cos(0.5 * t), -0.2 * np.sin(t), np.cos(t),
+                                -np.sin(2 * t), 0.5 * np.cos(3 * t))),
+                       dtype=[("time", float), *[(n, float) for n in STATE]])
+    runs = [simulate_fmu(str(f), stop_time=5.0, output_interval=0.01, input=signals, output=["tau1", "tau2", "tau3"])
+            for f in (DIST / name, rebuilt)]
+    for column in ("tau1", "tau2", "tau3"):
+        assert np.array_equal(runs[0][column], runs[1][column]), column
+    assert np.max(np.abs(runs[0]["tau1"])) == 20.0 and np.min(np.abs(runs[0]["tau1"])) < 20.0
