@@ -539,3 +539,29 @@ def test_controller_source_build_is_bit_identical(name, tmp_path):
     for column in ("tau1", "tau2", "tau3"):
         assert np.array_equal(runs[0][column], runs[1][column]), column
     assert np.max(np.abs(runs[0]["tau1"])) == 20.0 and np.min(np.abs(runs[0]["tau1"])) < 20.0
+
+
+def test_controller_state_round_trip_and_reset(make_controller, dvr):
+    """No model state of its own: an FMU state (also serialized) restores the inputs and with
+    them the force; fmi2Reset returns to the defaults and designs the gain again."""
+    fmu, _ = make_controller({"Q_q1": 50.0})
+    x = [0.05, 0.02, -0.01, 0.1, 0.0, -0.2]
+    tau = force(fmu, dvr, x)[0]
+    K = gains(fmu, dvr)
+    state = fmu.getFMUstate()
+    serialized = fmu.serializeFMUstate(state)
+    fmu.doStep(0.0, STEP)
+    force(fmu, dvr, [0.0] * 6)
+    fmu.setFMUstate(state)
+    assert fmu.getReal([dvr["tau1"]])[0] == tau
+    force(fmu, dvr, [0.0] * 6)
+    fmu.setFMUstate(fmu.deSerializeFMUstate(serialized))
+    assert fmu.getReal([dvr["tau1"]])[0] == tau
+    fmu.freeFMUstate(state)
+    fmu.reset()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    default = gains(fmu, dvr)
+    A, B = linearization(DEFAULTS)
+    assert not np.allclose(default, K) and np.allclose(default, lqr_gain(A, B, WEIGHTS), rtol=1e-8, atol=0)
