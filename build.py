@@ -226,14 +226,21 @@ def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: l
     return fmu
 
 
+# the models' chains in the test library: (model folder, its chain, the ctypes shim of tests/c/)
+TEST_LIBRARY_CHAINS = [("cartpole", "cartpole_chain.c", "mechanics_shim.c"),
+                       ("cartdoublepole", "cartdoublepole_chain.c", "cartdoublepole_shim.c")]
+
+
 def build_test_library(cc: str, out_dir: Path = BUILD / "test", cflags: list[str] = CFLAGS) -> Path:
-    """The Newton-Euler unit and the cart-pole chain as a plain shared library, for ctypes tests."""
+    """The Newton-Euler unit and the models' chains as a plain shared library, for ctypes tests."""
     out = out_dir / "libmechanics.so"
     out.parent.mkdir(parents=True, exist_ok=True)
-    sources = [SRC / "mechanics" / "serial_chain.c",
-               SRC / "cartpole" / "cartpole_chain.c", ROOT / "tests" / "c" / "mechanics_shim.c"]
-    run([cc, *cflags, "-shared", "-Wl,--no-undefined", f"-I{SRC / 'mechanics'}", f"-I{SRC / 'cartpole'}",
-         *map(str, sources), "-o", str(out), "-lm"])
+    sources = [SRC / "mechanics" / "serial_chain.c"]
+    includes = [f"-I{SRC / 'mechanics'}"]
+    for folder, chain, shim in TEST_LIBRARY_CHAINS:
+        sources += [SRC / folder / chain, ROOT / "tests" / "c" / shim]
+        includes.append(f"-I{SRC / folder}")
+    run([cc, *cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, sources), "-o", str(out), "-lm"])
     say(f"test library: {out.relative_to(ROOT)}")
     return out
 

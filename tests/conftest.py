@@ -29,7 +29,7 @@ os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
 
 
 def _ensure_built() -> None:
-    if not FMU.exists() or not CONTROLLER_FMU.exists() or not TEST_LIBRARY.exists():
+    if not all(p.exists() for p in (FMU, CONTROLLER_FMU, DIST / "CartDoublePole.fmu", TEST_LIBRARY)):
         variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
         subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
 

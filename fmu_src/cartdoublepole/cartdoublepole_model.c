@@ -94,18 +94,20 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
     /* valid one by one, masses and lengths can still overflow (or underflow) the terms of M:
      * the inertias about the hinges, the rods' m_rod l^2, the coupling of the poles, the total mass */
     const double pole2 = r[VR_m3] + r[VR_m_rod3];
-    const double J2 = (r[VR_m2] + r[VR_m_rod2] / 3.0 + pole2) * r[VR_l2] * r[VR_l2];
+    const double J2 = (r[VR_m2] + r[VR_m_rod2] / 3.0) * r[VR_l2] * r[VR_l2];   /* pole 1's own, about its hinge */
     const double J3 = (r[VR_m3] + r[VR_m_rod3] / 3.0) * r[VR_l3] * r[VR_l3];
+    const double carried = pole2 * r[VR_l2] * r[VR_l2];                        /* pole 2's mass on pole 1's end */
     const double rods = r[VR_m_rod2] * r[VR_l2] * r[VR_l2] + r[VR_m_rod3] * r[VR_l3] * r[VR_l3];
     const double coupling = (r[VR_m3] + r[VR_m_rod3] / 2.0) * r[VR_l2] * r[VR_l3];
     const double total = r[VR_m1] + r[VR_m2] + r[VR_m_rod2] + pole2;
-    if (!(isfinite(J2) && J2 > 0.0 && isfinite(J3) && J3 > 0.0 && isfinite(rods) && isfinite(coupling) &&
-          isfinite(total))) {
+    if (!(isfinite(J2) && J2 > 0.0 && isfinite(J3) && J3 > 0.0 && isfinite(carried) && isfinite(rods) &&
+          isfinite(coupling) && isfinite(total))) {
         fmu_log_error(log, "parameters m1 = %g, m2 = %g, m3 = %g, m_rod2 = %g, m_rod3 = %g, l2 = %g, l3 = %g are "
-                           "out of range: the inertias about the hinges (%g, %g) must be finite and > 0, and "
+                           "out of range: the poles' inertias about their hinges (m2 + m_rod2/3)*l2^2 = %g and "
+                           "(m3 + m_rod3/3)*l3^2 = %g must be finite and > 0, and (m3 + m_rod3)*l2^2 = %g, "
                            "m_rod2*l2^2 + m_rod3*l3^2 = %g, (m3 + m_rod3/2)*l2*l3 = %g and the total mass %g finite",
-                      r[VR_m1], r[VR_m2], r[VR_m3], r[VR_m_rod2], r[VR_m_rod3], r[VR_l2], r[VR_l3], J2, J3, rods,
-                      coupling, total);
+                      r[VR_m1], r[VR_m2], r[VR_m3], r[VR_m_rod2], r[VR_m_rod3], r[VR_l2], r[VR_l3], J2, J3, carried,
+                      rods, coupling, total);
         return false;
     }
 
