@@ -226,8 +226,9 @@ def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: l
     return fmu
 
 
-# the models' chains in the test library: (model folder, its chain, the ctypes shim of tests/c/)
-TEST_LIBRARY_CHAINS = [("cartpole", "cartpole_chain.c", "mechanics_shim.c"),
+# the models' Newton-Euler chains: (model folder, its chain, its ctypes shim in tests/c/), for the test
+# library and the benchmark (tools/bench.py), which run them outside their FMUs
+MODEL_CHAINS = [("cartpole", "cartpole_chain.c", "mechanics_shim.c"),
                        ("cartdoublepole", "cartdoublepole_chain.c", "cartdoublepole_shim.c")]
 
 
@@ -237,7 +238,7 @@ def build_test_library(cc: str, out_dir: Path = BUILD / "test", cflags: list[str
     out.parent.mkdir(parents=True, exist_ok=True)
     sources = [SRC / "mechanics" / "serial_chain.c"]
     includes = [f"-I{SRC / 'mechanics'}"]
-    for folder, chain, shim in TEST_LIBRARY_CHAINS:
+    for folder, chain, shim in MODEL_CHAINS:
         sources += [SRC / folder / chain, ROOT / "tests" / "c" / shim]
         includes.append(f"-I{SRC / folder}")
     run([cc, *cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, sources), "-o", str(out), "-lm"])

@@ -5,7 +5,10 @@
  *                 uses it (cartpole_forward_dynamics), for its shape with a rod that has mass
  *                 (cartpole_rod_forward_dynamics, m_rod = 0.1 kg: the pole has rotational
  *                 inertia) and for any shape (sc_forward_dynamics), and of the FMI path
- *                 (fmi2SetContinuousStates of a fresh state, then fmi2GetDerivatives);
+ *                 (fmi2SetContinuousStates of a fresh state, then fmi2GetDerivatives); and
+ *                 the same chain with a third joint, the double pendulum of the CartDoublePole
+ *                 FMU (cartdoublepole_chain.c, its defaults: both poles rods with end masses),
+ *                 compiled for its shape (cartdoublepole_forward_dynamics) and for any shape;
  *                 each call's result feeds the next state (semi-implicit Euler, 1 ms), so
  *                 the calls form one serial dependency chain, as in an ODE solver
  *   co-simulation simulated seconds per wall-clock second of a 10 s swing from the default
@@ -18,7 +21,8 @@
  *
  *   bench [--json] [--repeats N]   everything, as a table or as JSON
  *   bench --calls VARIANT N        only N chained calls of one variant (closed_form,
- *                                  newton_euler, newton_euler_rod, fmi2), or N default 1 ms
+ *                                  newton_euler, newton_euler_rod, newton_euler_any_shape, fmi2,
+ *                                  double_pole, double_pole_any_shape), or N default 1 ms
  *                                  fmi2DoStep calls (cs_step), for callgrind's --toggle-collect
  *
  * Every figure comes from the same run, and the variants of one measurement are
@@ -32,6 +36,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "cartdoublepole_chain.h"
 #include "cartpole_chain.h"
 #include "closed_form.h"
 #include "fmi2Functions.h"
@@ -39,6 +44,7 @@
 #include "model_variables.h"
 
 #define N_STATES 4
+#define MAX_CHAIN_STATES (2 * SC_MAX_JOINTS)
 #define CHAIN_STEP 1e-3          /* s: the semi-implicit Euler step of the dependency chain */
 #define CHAIN_CALLS 10000        /* calls per timed repeat: a 10 s swing */
 #define STOP_TIME 10.0
@@ -113,39 +119,38 @@ static double median(double *v, int n) {
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-/* ---- the three derivative evaluations: qdd at state x = (q1, q2, qd1, qd2), tau = 0 ---- */
+/* ---- the derivative evaluations: qdd at state x = (q, qd), tau = 0 ---- */
 
 typedef struct {
     CfParameters parameters;
     SerialChain chain;
     SerialChain rod_chain;          /* the same with m_rod = 0.1 kg */
+    SerialChain double_chain;       /* the double pendulum on a cart, CartDoublePole's defaults */
     SerialChainData data;
     fmi2Component me;
 } Context;
 
-typedef void (*Derivative)(Context *ctx, const double x[N_STATES], double qdd[2]);
+typedef void (*Derivative)(Context *ctx, const double *x, double *qdd);
 
-static void eval_closed_form(Context *ctx, const double x[N_STATES], double qdd[2]) {
-    static const double tau[2] = {0.0, 0.0};
-    cf_forward_dynamics(&ctx->parameters, &x[0], &x[2], tau, qdd);
+static const double no_force[SC_MAX_JOINTS] = {0.0};
+
+static void eval_closed_form(Context *ctx, const double *x, double *qdd) {
+    cf_forward_dynamics(&ctx->parameters, &x[0], &x[2], no_force, qdd);
 }
 
-static void eval_newton_euler(Context *ctx, const double x[N_STATES], double qdd[2]) {
-    static const double tau[2] = {0.0, 0.0};
-    if (!cartpole_algorithms.forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
+static void eval_newton_euler(Context *ctx, const double *x, double *qdd) {
+    if (!cartpole_algorithms.forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], no_force, qdd)) exit(3);
 }
 
-static void eval_newton_euler_rod(Context *ctx, const double x[N_STATES], double qdd[2]) {
-    static const double tau[2] = {0.0, 0.0};
-    if (!cartpole_rod_algorithms.forward_dynamics(&ctx->rod_chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
+static void eval_newton_euler_rod(Context *ctx, const double *x, double *qdd) {
+    if (!cartpole_rod_algorithms.forward_dynamics(&ctx->rod_chain, &ctx->data, &x[0], &x[2], no_force, qdd)) exit(3);
 }
 
-static void eval_newton_euler_any_shape(Context *ctx, const double x[N_STATES], double qdd[2]) {
-    static const double tau[2] = {0.0, 0.0};
-    if (!sc_forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], tau, qdd)) exit(3);
+static void eval_newton_euler_any_shape(Context *ctx, const double *x, double *qdd) {
+    if (!sc_forward_dynamics(&ctx->chain, &ctx->data, &x[0], &x[2], no_force, qdd)) exit(3);
 }
 
-static void eval_fmi2(Context *ctx, const double x[N_STATES], double qdd[2]) {
+static void eval_fmi2(Context *ctx, const double *x, double *qdd) {
     double dx[N_STATES];
     check(fmi2SetContinuousStates(ctx->me, x, N_STATES), "fmi2SetContinuousStates");
     check(fmi2GetDerivatives(ctx->me, dx, N_STATES), "fmi2GetDerivatives");
@@ -153,17 +158,33 @@ static void eval_fmi2(Context *ctx, const double x[N_STATES], double qdd[2]) {
     qdd[1] = dx[3];
 }
 
+static void eval_double_pole(Context *ctx, const double *x, double *qdd) {
+    if (!cartdoublepole_algorithms.forward_dynamics(&ctx->double_chain, &ctx->data, &x[0], &x[3], no_force, qdd))
+        exit(3);
+}
+
+static void eval_double_pole_any_shape(Context *ctx, const double *x, double *qdd) {
+    if (!sc_forward_dynamics(&ctx->double_chain, &ctx->data, &x[0], &x[3], no_force, qdd)) exit(3);
+}
+
+/* the double pendulum's default start (its model description): pole 1 at 0.05 rad */
+static const double double_pole_start[6] = {0.0, 0.05, 0.0, 0.0, 0.0, 0.0};
+
 typedef struct {
     const char *name;
     Derivative eval;
+    int joints;
+    const double *start;   /* NULL: the cart-pole FMU's start state */
 } Variant;
 
 static const Variant variants[] = {
-    {"closed_form", eval_closed_form},
-    {"newton_euler", eval_newton_euler},
-    {"newton_euler_rod", eval_newton_euler_rod},
-    {"newton_euler_any_shape", eval_newton_euler_any_shape},
-    {"fmi2", eval_fmi2},
+    {"closed_form", eval_closed_form, 2, NULL},
+    {"newton_euler", eval_newton_euler, 2, NULL},
+    {"newton_euler_rod", eval_newton_euler_rod, 2, NULL},
+    {"newton_euler_any_shape", eval_newton_euler_any_shape, 2, NULL},
+    {"fmi2", eval_fmi2, 2, NULL},
+    {"double_pole", eval_double_pole, 3, double_pole_start},
+    {"double_pole_any_shape", eval_double_pole_any_shape, 3, double_pole_start},
 };
 #define N_VARIANTS ((int)(sizeof variants / sizeof variants[0]))
 
@@ -179,21 +200,28 @@ static void context_init(Context *ctx) {
         fprintf(stderr, "bench: the cart-pole chain with a rod does not have the cart-pole's rod shape\n");
         exit(2);
     }
+    const CartDoublePoleParameters dp = {.m1 = 1.0, .m2 = 0.1, .m_rod2 = 0.2, .l2 = 0.5, .m3 = 0.1, .m_rod3 = 0.2,
+                                         .l3 = 0.5, .g = 9.81, .fp = 0.1, .fa2 = 0.005, .fa3 = 0.005};
+    if (cartdoublepole_build_chain(&dp, &ctx->double_chain) != &cartdoublepole_algorithms) {
+        fprintf(stderr, "bench: the double pendulum's chain does not have its compiled shape\n");
+        exit(2);
+    }
     ctx->me = new_instance(fmi2ModelExchange);
     initialize(ctx->me, fmi2ModelExchange);
 }
 
-/* n chained calls from x0: each result moves the state (semi-implicit Euler), so no call
- * can start before the previous one has finished. Returns the final q2, so that nothing
- * can be optimized away. */
+/* n chained calls from x0 (or the variant's own start): each result moves the state
+ * (semi-implicit Euler), so no call can start before the previous one has finished.
+ * Returns the final q2, so that nothing can be optimized away. */
 static double chain_calls(const Variant *v, Context *ctx, const double x0[N_STATES], long n) {
-    double x[N_STATES] = {x0[0], x0[1], x0[2], x0[3]}, qdd[2];
+    const int nj = v->joints;
+    const double *start = v->start ? v->start : x0;
+    double x[MAX_CHAIN_STATES], qdd[SC_MAX_JOINTS];
+    memcpy(x, start, (size_t)(2 * nj) * sizeof *x);
     for (long k = 0; k < n; k++) {
         v->eval(ctx, x, qdd);
-        x[2] += CHAIN_STEP * qdd[0];
-        x[3] += CHAIN_STEP * qdd[1];
-        x[0] += CHAIN_STEP * x[2];
-        x[1] += CHAIN_STEP * x[3];
+        for (int i = 0; i < nj; i++) x[nj + i] += CHAIN_STEP * qdd[i];
+        for (int i = 0; i < nj; i++) x[i] += CHAIN_STEP * x[nj + i];
     }
     return x[1];
 }
@@ -369,7 +397,7 @@ int main(int argc, char **argv) {
             fprintf(stderr, "bench: unknown variant %s\n", argv[a + 1]);
             return 1;
         } else {
-            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|newton_euler_rod|newton_euler_any_shape|fmi2|cs_step N\n");
+            fprintf(stderr, "usage: bench [--json] [--repeats N] | bench --calls closed_form|newton_euler|newton_euler_rod|newton_euler_any_shape|fmi2|double_pole|double_pole_any_shape|cs_step N\n");
             return 1;
         }
     }

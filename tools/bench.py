@@ -54,6 +54,8 @@ VARIANTS = {                     # bench --calls VARIANT: the functions callgrin
     "newton_euler_rod": ["cartpole_rod_forward_dynamics"],
     "newton_euler_any_shape": ["sc_forward_dynamics"],
     "fmi2": ["fmi2SetContinuousStates", "fmi2GetDerivatives"],
+    "double_pole": ["cartdoublepole_forward_dynamics"],
+    "double_pole_any_shape": ["sc_forward_dynamics"],
     "cs_step": ["fmi2DoStep"],   # one default 1 ms Co-Simulation step, everything inside it
 }
 
@@ -68,8 +70,8 @@ def say(message: str) -> None:
 
 
 def compile_bench(build: ModuleType) -> Path:
-    """bench/bench.c + bench/closed_form.c + the CartPole FMU's sources, with the flags of
-    the shipped binary (CVODE linked in)."""
+    """bench/bench.c + bench/closed_form.c + the CartPole FMU's sources and the other models'
+    chains (build.MODEL_CHAINS), with the flags of the shipped binary (CVODE linked in)."""
     import codegen
 
     model = build.MODELS[0]
@@ -77,12 +79,15 @@ def compile_bench(build: ModuleType) -> Path:
     parsed = codegen.generate(model.xml, gen_dir)
     sources = build.portability.binary_sources(build.model_sources(model, parsed, gen_dir), model.needs_cvode)
     sundials_include, archives = build.sundials()
-    includes = [f"-I{d}" for d in [BENCH_SRC, gen_dir, *model.source_dirs, build.fmi_headers()]]
+    chains = [build.SRC / folder / chain for folder, chain, _ in build.MODEL_CHAINS
+              if build.SRC / folder not in model.source_dirs]
+    includes = [f"-I{d}" for d in [BENCH_SRC, gen_dir, *model.source_dirs, *(c.parent for c in chains),
+                                   build.fmi_headers()]]
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")
     exe = OUT / "bench"
     cmd = [build.compiler(), *build.CFLAGS, *includes, str(BENCH_SRC / "bench.c"), str(BENCH_SRC / "closed_form.c"),
-           *map(str, sources), "-o", str(exe), *map(str, archives), "-lm"]
+           *map(str, sources), *map(str, chains), "-o", str(exe), *map(str, archives), "-lm"]
     subprocess.run(cmd, check=True, cwd=ROOT)
     say(f"compiled {exe.relative_to(ROOT)} from bench/ and {len(sources)} FMU sources")
     return exe
@@ -362,6 +367,30 @@ def machine(build: ModuleType) -> dict:
             "date": time.strftime("%Y-%m-%d")}
 
 
+def double_pole_table(ns: dict, cg: dict) -> list[str]:
+    """The double pendulum's derivative evaluation (CartDoublePole's chain, 3 joints) beside the
+    cart-pole's same path with a rod (its pole is a rigid body too), and the peers' quoted figures."""
+    if "double_pole" not in ns:
+        return []
+    peers = " | ".join(f"× {label.split(':')[0]} (~{ins}, quoted)" for label, ins in PEERS)
+    lines = [f"| double pendulum on a cart (`CartDoublePole`, 3 joints, both poles rods with end masses) | ns/call | "
+             f"instructions/call | of them sin/cos | × the cart-pole's same path | {peers} |",
+             "|---|---:|---:|---:|---:|" + "---:|" * len(PEERS)]
+    rows = [("double_pole", "newton_euler_rod",
+             "Newton–Euler for its shape (`cartdoublepole_forward_dynamics`, the FMU's)"),
+            ("double_pole_any_shape", "newton_euler_any_shape", "Newton–Euler for any shape (`sc_forward_dynamics`)")]
+    for key, cartpole_key, label in rows:
+        c = cg.get(key, {})
+        ins, base = c.get("instructions_per_call"), cg.get(cartpole_key, {}).get("instructions_per_call")
+        cells = [f"{_f(ins / p if ins else None, '.2f')}" for _, p in PEERS]
+        lines.append(f"| {label} | {ns[key]:.0f} | {_f(ins, '.0f')} | {_f(c.get('sincos_per_call'), '.0f')} | "
+                     f"{_f(ins / base if ins and base else None, '.2f')} | " + " | ".join(cells) + " |")
+    lines += ["", "The cart-pole's same path: `cartpole_rod_forward_dynamics` (its pole a rigid body with inertia, "
+              "as both of these poles) and `sc_forward_dynamics` on the cart-pole. The peers' figures are quoted for "
+              "the two-joint cart-pole, not measured here; a third joint costs them more too.", ""]
+    return lines
+
+
 def markdown(r: dict) -> str:
     m = r["machine"]
     lines = [f"Measured by `python build.py bench` on {m['date']}: {m['cpu']}, {m['cores']} cores, {m['compiler']} "
@@ -392,6 +421,7 @@ def markdown(r: dict) -> str:
         lines.append(f"| {label} (quoted, not measured here) | | ~{ins} | | "
                      f"{_f(ins / base_i if base_i else None, '.1f')} |")
     lines.append("")
+    lines += double_pole_table(ns, cg)
 
     # co-simulation
     ref = r["c"]["reference"]

@@ -2,6 +2,7 @@
 
 #include <stddef.h>
 
+#include "rod_body.h"
 #include "serial_chain_recursion.h"
 
 enum { AXIS_X = 0, AXIS_Y = 1, AXIS_Z = 2 };
@@ -43,21 +44,14 @@ const ScAlgorithms *cartpole_build_chain(const CartPoleParameters *p, SerialChai
     static const double R01[3][3] = {{1, 0, 0}, {0, 0, -1}, {0, 1, 0}};
     const double gravity[3] = {-p->g, 0.0, 0.0};
 
-    /* The pole as one rigid body: the tip mass m2 at [l, 0, 0] and the uniform rod from the
-     * hinge to the tip (centre at l/2, m_rod l^2/12 about it, in y2 and z2; none about its
-     * own axis x2). Mass mp = m2 + m_rod; centre of mass c = l - (m_rod l/2)/mp along x2;
-     * inertia about c by the parallel-axis theorem,
-     *   m2 (l - c)^2 + m_rod (l^2/12 + (c - l/2)^2) = m_rod l^2 (1/12 + m2/(4 mp)),
-     * written so that m_rod = 0 gives exactly c = l and no inertia: the point-mass chain,
-     * bit for bit. */
-    const double mp = p->m2 + p->m_rod;
-    const double com[3] = {p->l - 0.5 * p->l * p->m_rod / mp, 0.0, 0.0};
-    const double I_com = p->m_rod * p->l * p->l * (1.0 / 12.0 + 0.25 * p->m2 / mp);
-    const double inertia[3][3] = {{0.0, 0.0, 0.0}, {0.0, I_com, 0.0}, {0.0, 0.0, I_com}};
+    /* The pole as one rigid body (rod_body.h): the tip mass m2 at [l, 0, 0] and the uniform
+     * rod from the hinge to the tip; m_rod = 0 gives exactly the point-mass chain. */
+    double mp, com[3], inertia[9];
+    rod_body(p->m2, p->m_rod, p->l, &mp, com, inertia);
 
     sc_init(chain, gravity);
     sc_add_joint(chain, SC_PRISMATIC, AXIS_Y, &R01[0][0], NULL, p->m1, NULL, NULL, p->fp);
-    sc_add_joint(chain, SC_REVOLUTE, AXIS_Z, NULL, NULL, mp, com, &inertia[0][0], p->fa);
+    sc_add_joint(chain, SC_REVOLUTE, AXIS_Z, NULL, NULL, mp, com, inertia, p->fa);
     if (sc_same_shape(&chain->shape, &cartpole_shape)) return &cartpole_algorithms;
     if (sc_same_shape(&chain->shape, &cartpole_rod_shape)) return &cartpole_rod_algorithms;
     return &sc_any_shape;
