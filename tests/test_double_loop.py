@@ -21,6 +21,7 @@ import scipy.linalg
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
+import double_pole_reference as ref
 from conftest import DIST, _Instances
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,26 +62,10 @@ def pole_sums(p: dict) -> tuple[float, float, float, float, float]:
 
 
 def forward_dynamics(x, tau, p: dict) -> np.ndarray:
-    """x' for x = (q1, q2, q3, qd1, qd2, qd3): the Lagrangian in the cart position and the
-    absolute pole angles q2, phi = q2 + q3,
-        T = 1/2 mt x'^2 + a cos q2 x' q2' + s3 cos phi x' phi' + 1/2 b q2'^2
-            + l2 s3 cos(q2 - phi) q2' phi' + 1/2 J3 phi'^2,     V = g (a cos q2 + s3 cos phi),
-    with the joint forces tau_i - f_i qd_i of the relative coordinates mapped to the
-    absolute ones (tau3 acts on the second pole and back on the first)."""
-    mt, a, b, s3, J3 = pole_sums(p)
-    l2, g = p["l2"], p["g"]
-    _, q2, q3, v1, v2, v3 = x
-    phi, w = q2 + q3, v2 + v3
-    M = np.array([[mt, a * math.cos(q2), s3 * math.cos(phi)],
-                  [a * math.cos(q2), b, l2 * s3 * math.cos(q2 - phi)],
-                  [s3 * math.cos(phi), l2 * s3 * math.cos(q2 - phi), J3]])
-    bias = np.array([-a * math.sin(q2) * v2 ** 2 - s3 * math.sin(phi) * w ** 2,
-                     l2 * s3 * math.sin(q2 - phi) * w ** 2 - g * a * math.sin(q2),
-                     -l2 * s3 * math.sin(q2 - phi) * v2 ** 2 - g * s3 * math.sin(phi)])
-    joint = np.array([tau[0] - p["fp"] * v1, tau[1] - p["fa2"] * v2, tau[2] - p["fa3"] * v3])
-    generalized = np.array([joint[0], joint[1] - joint[2], joint[2]])
-    xdd, q2dd, phidd = np.linalg.solve(M, generalized - bias)
-    return np.array([v1, v2, v3, xdd, q2dd, phidd - q2dd])
+    """x' for x = (q1, q2, q3, qd1, qd2, qd3), from the Lagrangian of the two poles written by
+    hand in tests/double_pole_reference.py (never from the C)."""
+    qdd = ref.forward_dynamics(ref.Params(**{k: p[k] for k in PHYSICAL}), x[:3], x[3:], tau)
+    return np.concatenate([x[3:], qdd])
 
 
 def linearization(p: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -181,12 +166,12 @@ def controller_md():
 
 
 @pytest.fixture(scope="session")
-def dvr(controller_md) -> dict[str, int]:
+def ctl_vr(controller_md) -> dict[str, int]:
     return {v.name: v.valueReference for v in controller_md.modelVariables}
 
 
 @pytest.fixture
-def make_controller(controller_md, dvr, tmp_path_factory):
+def make_controller(controller_md, ctl_vr, tmp_path_factory):
     """make_controller(params, initialize=True) -> (fmu, log), a CartDoublePoleController
     Co-Simulation instance, freed afterwards."""
     instances = _Instances(controller_md, extract(str(CONTROLLER_FMU), str(tmp_path_factory.mktemp("cdpc"))))
@@ -194,7 +179,7 @@ def make_controller(controller_md, dvr, tmp_path_factory):
     def make(params: dict | None = None, initialize: bool = True):
         fmu, log = instances.make("CS", "controller", None)
         for name, value in (params or {}).items():
-            fmu.setReal([dvr[name]], [value])
+            fmu.setReal([ctl_vr[name]], [value])
         if initialize:
             fmu.setupExperiment(startTime=0.0)
             fmu.enterInitializationMode()
@@ -205,13 +190,13 @@ def make_controller(controller_md, dvr, tmp_path_factory):
     instances.free_all()
 
 
-def gains(fmu, dvr) -> np.ndarray:
-    return np.array(fmu.getReal([dvr[f"K_{n}"] for n in STATE]))
+def gains(fmu, ctl_vr) -> np.ndarray:
+    return np.array(fmu.getReal([ctl_vr[f"K_{n}"] for n in STATE]))
 
 
-def force(fmu, dvr, x) -> tuple[float, float, float]:
-    fmu.setReal([dvr[n] for n in STATE], [float(v) for v in x])
-    return tuple(fmu.getReal([dvr["tau1"], dvr["tau2"], dvr["tau3"]]))
+def force(fmu, ctl_vr, x) -> tuple[float, float, float]:
+    fmu.setReal([ctl_vr[n] for n in STATE], [float(v) for v in x])
+    return tuple(fmu.getReal([ctl_vr["tau1"], ctl_vr["tau2"], ctl_vr["tau3"]]))
 
 
 # ---- the linearization and the gain -----------------------------------------------------------
@@ -260,32 +245,32 @@ def test_hand_linearization_is_the_plant_fmus(p, tmp_path):
 
 @pytest.mark.parametrize("p", [{**DEFAULTS, **WEIGHTS}, *random_plants(8, seed=11)],
                          ids=lambda p: "m1=%.3g,l2=%.3g,l3=%.3g" % (p["m1"], p["l2"], p["l3"]))
-def test_controller_gain_is_scipys_lqr(make_controller, dvr, p):
+def test_controller_gain_is_scipys_lqr(make_controller, ctl_vr, p):
     """K_* of the FMU (its Riccati solver in C, on its own linearization) against scipy's
     solve_continuous_are on the hand-derived linearization, defaults and random plants and
     weights, zero point or rod masses included; and the force is -K x."""
     A, B = linearization({k: p[k] for k in PHYSICAL})
     expected = lqr_gain(A, B, {**WEIGHTS, **p})
     fmu, _ = make_controller(p)
-    K = gains(fmu, dvr)
+    K = gains(fmu, ctl_vr)
     assert np.max(np.abs(K - expected)) <= 1e-8 * np.max(np.abs(expected)), f"FMU K = {K}, scipy K = {expected}"
     assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
     x = np.array([0.01, -0.002, 0.003, 0.02, -0.01, 0.015])
-    tau1, tau2, tau3 = force(fmu, dvr, x)
+    tau1, tau2, tau3 = force(fmu, ctl_vr, x)
     assert tau1 == pytest.approx(float(np.clip(-K @ x, -20, 20)), rel=1e-12, abs=1e-12)
     assert tau2 == 0.0 and tau3 == 0.0
 
 
-def test_default_gain_as_python_control_designs_it(make_controller, dvr):
+def test_default_gain_as_python_control_designs_it(make_controller, ctl_vr):
     """The default K also by python-control's lqr (another solver of the same equation)."""
     import control
     A, B = linearization(DEFAULTS)
     K_control, _, _ = control.lqr(A, B, np.diag([WEIGHTS[f"Q_{n}"] for n in STATE]), WEIGHTS["R_tau1"])
     fmu, _ = make_controller()
-    assert np.allclose(gains(fmu, dvr), np.ravel(K_control), rtol=1e-8, atol=0)
+    assert np.allclose(gains(fmu, ctl_vr), np.ravel(K_control), rtol=1e-8, atol=0)
 
 
-def test_fmi3_controller_computes_the_same(make_controller, dvr, tmp_path):
+def test_fmi3_controller_computes_the_same(make_controller, ctl_vr, tmp_path):
     """dist/fmi3/CartDoublePoleController.fmu: the same gain and force, bit for bit."""
     from fmpy.fmi3 import FMU3Slave
     path = DIST / "fmi3" / "CartDoublePoleController.fmu"
@@ -302,8 +287,8 @@ def test_fmi3_controller_computes_the_same(make_controller, dvr, tmp_path):
         K3 = fmu3.getFloat64([vr3[f"K_{n}"] for n in STATE])
         tau3 = fmu3.getFloat64([vr3["tau1"]])[0]
         fmu2, _ = make_controller()
-        assert list(gains(fmu2, dvr)) == list(K3)
-        assert force(fmu2, dvr, x)[0] == tau3
+        assert list(gains(fmu2, ctl_vr)) == list(K3)
+        assert force(fmu2, ctl_vr, x)[0] == tau3
     finally:
         fmu3.terminate()
         fmu3.freeInstance()
@@ -312,32 +297,32 @@ def test_fmi3_controller_computes_the_same(make_controller, dvr, tmp_path):
 # ---- the force law ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("u_max", [20.0, 3.0])
-def test_force_within_u_max_for_random_and_huge_inputs(make_controller, dvr, u_max):
+def test_force_within_u_max_for_random_and_huge_inputs(make_controller, ctl_vr, u_max):
     fmu, _ = make_controller({"u_max": u_max})
-    K = gains(fmu, dvr)
+    K = gains(fmu, ctl_vr)
     rng = np.random.default_rng(2)
     saturated = 0
     for _ in range(300):
         x = rng.normal(scale=[1, 2, 2, 2, 5, 5])
         x[1:3] = (x[1:3] + np.pi) % (2 * np.pi) - np.pi     # wrapped, so that -K x is the law
-        tau1, tau2, tau3 = force(fmu, dvr, x)
+        tau1, tau2, tau3 = force(fmu, ctl_vr, x)
         assert tau1 == pytest.approx(float(np.clip(-K @ x, -u_max, u_max)), rel=1e-12, abs=1e-12)
         assert (tau2, tau3) == (0.0, 0.0)
         saturated += abs(tau1) == u_max
     assert 0 < saturated < 300
     big = 1.7976931348623157e308
     for x in [(big, 0, 0, -big, 0, 0), (0, big, -big, 0, big, -big), (-big,) * 6]:
-        tau1 = force(fmu, dvr, x)[0]
+        tau1 = force(fmu, ctl_vr, x)[0]
         assert math.isfinite(tau1) and abs(tau1) <= u_max
 
 
-def test_angles_are_wrapped(make_controller, dvr):
+def test_angles_are_wrapped(make_controller, ctl_vr):
     """A pole a whole turn further is the same pole: q2, q3 and q2 +- 2 pi, q3 -+ 2 pi give one force."""
     fmu, _ = make_controller()
     x = np.array([0.02, 0.03, -0.04, 0.0, 0.1, -0.1])
-    tau = force(fmu, dvr, x)[0]
+    tau = force(fmu, ctl_vr, x)[0]
     for turn in ([0, 2 * np.pi, 0, 0, 0, 0], [0, 0, -2 * np.pi, 0, 0, 0], [0, -4 * np.pi, 2 * np.pi, 0, 0, 0]):
-        assert force(fmu, dvr, x + np.array(turn))[0] == pytest.approx(tau, rel=1e-12, abs=1e-9)
+        assert force(fmu, ctl_vr, x + np.array(turn))[0] == pytest.approx(tau, rel=1e-12, abs=1e-9)
 
 
 # ---- refused input ----------------------------------------------------------------------------
@@ -388,13 +373,13 @@ def test_controller_names_every_bad_parameter(make_controller):
 
 @pytest.mark.parametrize("name", STATE)
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
-def test_controller_refuses_non_finite_inputs(make_controller, dvr, name, value):
+def test_controller_refuses_non_finite_inputs(make_controller, ctl_vr, name, value):
     fmu, log = make_controller()
     with pytest.raises(FMICallException) as refused:
-        fmu.setReal([dvr[name]], [value])
+        fmu.setReal([ctl_vr[name]], [value])
     assert refused.value.status == 3
     assert re.search(rf"\b{name} = {'nan' if math.isnan(value) else '-?inf'} refused", log.text()), log.text()
-    assert math.isfinite(force(fmu, dvr, [0.0, 0.1, 0.0, 0.0, 0.0, 0.0])[0])   # and still answers
+    assert math.isfinite(force(fmu, ctl_vr, [0.0, 0.1, 0.0, 0.0, 0.0, 0.0])[0])   # and still answers
 
 
 # ---- the closed loop --------------------------------------------------------------------------
@@ -541,27 +526,27 @@ def test_controller_source_build_is_bit_identical(name, tmp_path):
     assert np.max(np.abs(runs[0]["tau1"])) == 20.0 and np.min(np.abs(runs[0]["tau1"])) < 20.0
 
 
-def test_controller_state_round_trip_and_reset(make_controller, dvr):
+def test_controller_state_round_trip_and_reset(make_controller, ctl_vr):
     """No model state of its own: an FMU state (also serialized) restores the inputs and with
     them the force; fmi2Reset returns to the defaults and designs the gain again."""
     fmu, _ = make_controller({"Q_q1": 50.0})
     x = [0.05, 0.02, -0.01, 0.1, 0.0, -0.2]
-    tau = force(fmu, dvr, x)[0]
-    K = gains(fmu, dvr)
+    tau = force(fmu, ctl_vr, x)[0]
+    K = gains(fmu, ctl_vr)
     state = fmu.getFMUstate()
     serialized = fmu.serializeFMUstate(state)
     fmu.doStep(0.0, STEP)
-    force(fmu, dvr, [0.0] * 6)
+    force(fmu, ctl_vr, [0.0] * 6)
     fmu.setFMUstate(state)
-    assert fmu.getReal([dvr["tau1"]])[0] == tau
-    force(fmu, dvr, [0.0] * 6)
+    assert fmu.getReal([ctl_vr["tau1"]])[0] == tau
+    force(fmu, ctl_vr, [0.0] * 6)
     fmu.setFMUstate(fmu.deSerializeFMUstate(serialized))
-    assert fmu.getReal([dvr["tau1"]])[0] == tau
+    assert fmu.getReal([ctl_vr["tau1"]])[0] == tau
     fmu.freeFMUstate(state)
     fmu.reset()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    default = gains(fmu, dvr)
+    default = gains(fmu, ctl_vr)
     A, B = linearization(DEFAULTS)
     assert not np.allclose(default, K) and np.allclose(default, lqr_gain(A, B, WEIGHTS), rtol=1e-8, atol=0)
