@@ -22,7 +22,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
 import double_pole_reference as ref
-from conftest import DIST, _Instances
+from conftest import DIST, SANITIZED, _Instances
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))
@@ -131,8 +131,10 @@ def random_plants(n: int, seed: int) -> list[dict]:
 # ---- fixtures ---------------------------------------------------------------------------------
 
 def _ensure_built() -> None:
-    if not PLANT_FMU.exists() or not CONTROLLER_FMU.exists() or not (DIST / sspmod.DOUBLE_SSP_NAME).exists():
-        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
+    """The FMUs of DIST (the SSP is packed from them by the double_ssp fixture)."""
+    if not PLANT_FMU.exists() or not CONTROLLER_FMU.exists():
+        variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
+        subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
 
 
 @pytest.fixture(scope="session")
@@ -489,9 +491,10 @@ def test_cosim_command_line_runs_the_double_loop(double_ssp, tmp_path):
                      libcosim.stdout), libcosim.stdout
 
 
-def test_double_command_writes_plot_and_animations(tmp_path):
-    done = subprocess.run([sys.executable, str(ROOT / "examples" / "double.py"), "--stop-time", "5",
-                           "--fall-time", "3", "--out", str(tmp_path)], capture_output=True, text=True)
+def test_double_command_writes_plot_and_animations(double_ssp, tmp_path):
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "double.py"), "--ssp", str(double_ssp),
+                           "--stop-time", "5", "--fall-time", "3", "--out", str(tmp_path)],
+                          capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     settled = re.search(r"both angles within 0\.01 rad from t = ([0-9.]+) s, max \|q1\| = ([0-9.]+) m, "
                         r"max \|tau1\| = ([0-9.]+) N", done.stdout)
