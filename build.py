@@ -58,12 +58,27 @@ MODELS = [
         xml=ROOT / "modelDescription.xml",
         source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "mechanics", SRC / "cartpole"],
         doc_template=SRC / "cartpole" / "documentation.html",
+        chain=("cartpole_chain.c", "mechanics_shim.c"),
     ),
     ModelBuild(
         identifier="CartPoleController",
         xml=SRC / "controller" / "modelDescription.xml",
-        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "controller"],
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "controller"],
         doc_template=SRC / "controller" / "documentation.html",
+        needs_cvode=False,
+    ),
+    ModelBuild(
+        identifier="CartDoublePole",
+        xml=SRC / "cartdoublepole" / "modelDescription.xml",
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "mechanics", SRC / "cartdoublepole"],
+        doc_template=SRC / "cartdoublepole" / "documentation.html",
+        chain=("cartdoublepole_chain.c", "cartdoublepole_shim.c"),
+    ),
+    ModelBuild(
+        identifier="CartDoublePoleController",
+        xml=SRC / "cartdoublepole_controller" / "modelDescription.xml",
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "cartdoublepole_controller"],
+        doc_template=SRC / "cartdoublepole_controller" / "documentation.html",
         needs_cvode=False,
     ),
 ]

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Co-simulate the closed loop described by an SSP file (default dist/CartPoleLoop.ssp,
-built from fmu_src/loops/CartPoleLoop.ssd by tools/ssp_writer.py) with a small
+built from fmu_src/loops/CartPoleLoop.ssd by tools/ssp_writer.py; the double inverted
+pendulum's loop is --ssp dist/CartDoublePoleLoop.ssp) with a small
 fixed-step master on FMPy's FMU2Slave API, with libcosim, with Ecos or with an installed OMSimulator.
 
     python examples/cosim.py [--ssp dist/CartPoleLoop.ssp] [--stop-time 10] [--step 0.01]
@@ -81,8 +82,11 @@ def time_grid(t0: float, step: float, steps: int) -> np.ndarray:
 
 def catch_time(result: np.ndarray, prefix: str = "plant.") -> float | None:
     """The first time from which |wrap(q2)| < 0.02 rad and |qd2| < 0.05 rad/s hold to
-    the end of the result; None when they do not hold at the last row."""
+    the end of the result (and the same for q3, qd3 when the plant has them, as the double
+    pendulum does); None when they do not hold at the last row."""
     held = upright(result[prefix + "q2"], result[prefix + "qd2"])
+    if prefix + "q3" in result.dtype.names:
+        held &= upright(result[prefix + "q3"], result[prefix + "qd3"])
     if not held[-1]:
         return None
     outside = np.flatnonzero(~held)

@@ -36,6 +36,14 @@ class ModelBuild:
     source_dirs: list[Path]
     doc_template: Path
     needs_cvode: bool = True
+    # its Newton-Euler chain, run outside the FMU by the ctypes tests and the benchmark: (the chain's
+    # source in the model's folder, its shim in tests/c/); None for models without one
+    chain: tuple[str, str] | None = None
+
+    @property
+    def folder(self) -> Path:
+        """The model's own source folder (the last of its source folders)."""
+        return self.source_dirs[-1]
 
 
 def say(message: str) -> None:

@@ -53,14 +53,17 @@ def write_fmu(config: BuildConfig, model: ModelBuild, parsed: codegen.Model, bin
 
 
 def build_test_library(config: BuildConfig, out_dir: Path | None = None) -> Path:
-    """The Newton-Euler unit and the cart-pole chain as a plain shared library, for ctypes tests
-    (config.build_dir/test/libmechanics.so by default)."""
+    """The Newton-Euler unit and the models' chains (ModelBuild.chain) as a plain shared library,
+    for ctypes tests (config.build_dir/test/libmechanics.so by default)."""
     out = (out_dir or config.build_dir / "test") / "libmechanics.so"
     out.parent.mkdir(parents=True, exist_ok=True)
-    src = config.src
-    sources = [src / "mechanics" / "serial_chain.c",
-               src / "cartpole" / "cartpole_chain.c", config.root / "tests" / "c" / "mechanics_shim.c"]
-    config.run([config.cc, *config.cflags, "-shared", "-Wl,--no-undefined", f"-I{src / 'mechanics'}",
-                f"-I{src / 'cartpole'}", *map(str, sources), "-o", str(out), "-lm"])
+    sources, includes = [config.src / "mechanics" / "serial_chain.c"], [f"-I{config.src / 'mechanics'}"]
+    for model in config.models:
+        if model.chain:
+            chain, shim = model.chain
+            sources += [model.folder / chain, config.root / "tests" / "c" / shim]
+            includes.append(f"-I{model.folder}")
+    config.run([config.cc, *config.cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, sources), "-o",
+                str(out), "-lm"])
     config.say(f"test library: {config.shown(out)}")
     return out

@@ -4,7 +4,7 @@ examples/cosim/ read them back.
 
 A new loop is one more `Loop` here: its plant and controller (model identifiers of the build's
 MODELS), their start values, its step; its SystemStructure.ssd is generated from that and from
-the two FMUs (connections by equal names). CartPoleLoop keeps its committed, commented .ssd.
+the two FMUs (connections by equal names). Both loops here keep their committed, commented .ssd.
 """
 
 from __future__ import annotations
@@ -19,4 +19,8 @@ LOOPS_DIR = Path(__file__).resolve().parents[1] / "fmu_src" / "loops"
 CARTPOLE_LOOP = Loop(name="CartPoleLoop", plant="CartPole", controller="CartPoleController",
                      ssd=LOOPS_DIR / "CartPoleLoop.ssd")
 
-LOOPS = (CARTPOLE_LOOP,)
+# the double inverted pendulum on a cart under its LQR balance controller, 10 ms step
+DOUBLE_POLE_LOOP = Loop(name="CartDoublePoleLoop", plant="CartDoublePole", controller="CartDoublePoleController",
+                        ssd=LOOPS_DIR / "CartDoublePoleLoop.ssd")
+
+LOOPS = (CARTPOLE_LOOP, DOUBLE_POLE_LOOP)
