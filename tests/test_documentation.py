@@ -24,7 +24,8 @@ from fmpy import read_model_description
 
 from conftest import DIST, ROOT
 
-FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu"]
+FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu",
+        "CartDoublePole.fmu", "fmi3/CartDoublePole.fmu"]
 HEADER = ["name", "causality", "variability", "unit", "start", "description"]
 SCREENSHOTS = ROOT / "out"
 PROBE = """<script>

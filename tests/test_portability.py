@@ -15,6 +15,9 @@ sys.path.insert(0, str(ROOT / "tools"))
 import fmi3_description  # noqa: E402
 import portability  # noqa: E402
 
+sys.path.insert(0, str(ROOT))
+import build  # noqa: E402  (build.MODELS: every model's XML)
+
 
 def test_binaries_link_cvode_where_sources_list_its_stand_in(tmp_path):
     listed = [tmp_path / "fmi2_api.c", tmp_path / "ode_explicit.c", tmp_path / "ode_cvode_unavailable.c",
@@ -26,8 +29,9 @@ def test_binaries_link_cvode_where_sources_list_its_stand_in(tmp_path):
 
 
 def test_xml_lists_the_explicit_integrator_and_the_cvode_stand_in():
-    """Both interfaces of both models: the default integrator travels as source, CVODE does not."""
-    for xml in (ROOT / "modelDescription.xml", ROOT / "fmu_src" / "controller" / "modelDescription.xml"):
+    """Both interfaces of every model: the default integrator travels as source, CVODE does not."""
+    assert len(build.MODELS) >= 3
+    for xml in (model.xml for model in build.MODELS):
         text = xml.read_text()
         assert text.count('<File name="ode_explicit.c"/>') == text.count('<File name="ode_cvode_unavailable.c"/>')
         assert text.count('<File name="ode_explicit.c"/>') >= 1 and "ode_cvode.c" not in text

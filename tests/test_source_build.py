@@ -27,8 +27,16 @@ from fmpy.validation import validate_fmu
 from conftest import DIST, LogCapture, capturing_callbacks
 from fmi3_support import fmi3_path
 
-FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu"]
-STATES = ["q1", "q2", "qd1", "qd2"]
+FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu",
+        "CartDoublePole.fmu", "fmi3/CartDoublePole.fmu"]
+STATES = ["q1", "q2", "qd1", "qd2"]   # the cart-pole's
+# the plants, each with start values that make it swing and the columns compared
+PLANTS = {
+    "CartPole": ({"q2": 0.3, "m2": 0.4, "tau1": 0.1}, ["q1", "q2", "qd1", "qd2", "E", "tip_x", "tip_y"]),
+    "CartDoublePole": ({"q2": 0.3, "q3": -0.2, "m3": 0.3, "tau1": 0.1},
+                       ["q1", "q2", "q3", "qd1", "qd2", "qd3", "E", "tip2_x", "tip2_y", "tip3_x", "tip3_y"]),
+}
+PLANT_FMUS = [name for name in FMUS if Path(name).stem in PLANTS]
 
 
 def _cmake_on_path() -> None:
@@ -107,13 +115,14 @@ def test_rebuilt_fmu_validates_and_exports_the_api(name, rebuilt):
     assert not [s for s in symbols if s.startswith(("CVode", "N_V", "SUN"))]
 
 
-@pytest.mark.parametrize("name", ["CartPole.fmu", "fmi3/CartPole.fmu"])
+@pytest.mark.parametrize("name", PLANT_FMUS)
 def test_model_exchange_of_a_source_build_is_bit_identical(name, rebuilt):
+    start, columns = PLANTS[Path(name).stem]
     kwargs = dict(fmi_type="ModelExchange", stop_time=10.0, output_interval=0.01, relative_tolerance=1e-10,
-                  start_values={"q2": 0.3, "m2": 0.4, "tau1": 0.1})
+                  start_values=start)
     shipped = simulate_fmu(str(DIST / name), **kwargs)
     source = simulate_fmu(str(rebuilt[name]), **kwargs)
-    for column in ["time", *STATES, "E", "tip_x", "tip_y"]:
+    for column in ["time", *columns]:
         assert np.array_equal(shipped[column], source[column]), column
 
 
@@ -121,14 +130,15 @@ def _cs(fmu: Path, output_interval=0.01, **kwargs):
     return simulate_fmu(str(fmu), fmi_type="CoSimulation", stop_time=10.0, output_interval=output_interval, **kwargs)
 
 
-@pytest.mark.parametrize("name", ["CartPole.fmu", "fmi3/CartPole.fmu"])
+@pytest.mark.parametrize("name", PLANT_FMUS)
 @pytest.mark.parametrize("output_interval", [1e-3, 1e-2])
 def test_co_simulation_of_a_source_build_is_bit_identical(name, output_interval, rebuilt):
     """The default integrator (ode_explicit.c) is the same source in the binaries and in sources/: a
-    source build's Co-Simulation is the shipped one, bit for bit, over the 10 s swing from q2 = 0.1."""
-    kwargs = dict(output_interval=output_interval, start_values={"q2": 0.3, "m2": 0.4, "tau1": 0.1})
+    source build's Co-Simulation is the shipped one, bit for bit, over a 10 s swing."""
+    start, columns = PLANTS[Path(name).stem]
+    kwargs = dict(output_interval=output_interval, start_values=start)
     shipped, source = _cs(DIST / name, **kwargs), _cs(rebuilt[name], **kwargs)
-    for column in ["time", *STATES, "E", "tip_x", "tip_y"]:
+    for column in ["time", *columns]:
         assert np.array_equal(shipped[column], source[column]), column
     assert source["q2"].max() > np.pi / 2  # it really swung through hanging down
 

@@ -34,6 +34,8 @@ from test_fmu_state import parse_state  # noqa: E402  (the documented FMU state 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"
 CASES = [("fmi2", "CartPole"), ("fmi3", "CartPole"), ("fmi2", "CartPoleController"), ("fmi3", "CartPoleController")]
+# the DLL checks (self-contained, the FMI API only) cover every FMU; win_driver.c runs the cases above
+DLL_CASES = CASES + [("fmi2", "CartDoublePole"), ("fmi3", "CartDoublePole")]
 TOLERANCE = 1e-11   # README: "computes what the Linux binaries compute, to 1e-11"
 
 
@@ -54,7 +56,7 @@ def _require(tool: str) -> None:
 def toolchain():
     _require(cross.PREFIX + "gcc")
     _require("wine")
-    for version, identifier in CASES:
+    for version, identifier in DLL_CASES:
         fmu = _fmu(version, identifier)
         folder = "x86_64-windows" if version == "fmi3" else "win64"
         if not fmu.exists():
@@ -72,7 +74,7 @@ def _fmu(version: str, identifier: str) -> Path:
 @pytest.fixture(scope="module")
 def extracted(toolchain, tmp_path_factory) -> dict[tuple[str, str], Path]:
     out = {}
-    for version, identifier in CASES:
+    for version, identifier in DLL_CASES:
         target = tmp_path_factory.mktemp(f"{version}-{identifier}")
         with zipfile.ZipFile(_fmu(version, identifier)) as z:
             z.extractall(target)
@@ -120,7 +122,7 @@ def _parse(output: str) -> dict[str, list]:
     return lines
 
 
-@pytest.mark.parametrize("version, identifier", CASES)
+@pytest.mark.parametrize("version, identifier", DLL_CASES)
 def test_dll_is_in_the_fmu_and_self_contained(version, identifier, extracted):
     folder = "x86_64-windows" if version == "fmi3" else "win64"
     dll = extracted[(version, identifier)] / "binaries" / folder / f"{identifier}.dll"
