@@ -33,9 +33,11 @@ from test_fmu_state import parse_state  # noqa: E402  (the documented FMU state 
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"
-CASES = [("fmi2", "CartPole"), ("fmi3", "CartPole"), ("fmi2", "CartPoleController"), ("fmi3", "CartPoleController")]
-# the DLL checks (self-contained, the FMI API only) cover every FMU; win_driver.c runs the cases above
-DLL_CASES = CASES + [("fmi2", "CartDoublePole"), ("fmi3", "CartDoublePole")]
+CASES = [("fmi2", "CartPole"), ("fmi3", "CartPole"), ("fmi2", "CartPoleController"), ("fmi3", "CartPoleController"),
+         ("fmi2", "CartDoublePole"), ("fmi3", "CartDoublePole")]
+# the plants' continuous states, in the order of their model descriptions (win_driver.c's kind of each)
+PLANT_STATES = {"CartPole": ("cartpole", ["q1", "q2", "qd1", "qd2"]),
+                "CartDoublePole": ("cartdoublepole", ["q1", "q2", "q3", "qd1", "qd2", "qd3"])}
 TOLERANCE = 1e-11   # README: "computes what the Linux binaries compute, to 1e-11"
 
 
@@ -56,7 +58,7 @@ def _require(tool: str) -> None:
 def toolchain():
     _require(cross.PREFIX + "gcc")
     _require("wine")
-    for version, identifier in DLL_CASES:
+    for version, identifier in CASES:
         fmu = _fmu(version, identifier)
         folder = "x86_64-windows" if version == "fmi3" else "win64"
         if not fmu.exists():
@@ -74,7 +76,7 @@ def _fmu(version: str, identifier: str) -> Path:
 @pytest.fixture(scope="module")
 def extracted(toolchain, tmp_path_factory) -> dict[tuple[str, str], Path]:
     out = {}
-    for version, identifier in DLL_CASES:
+    for version, identifier in CASES:
         target = tmp_path_factory.mktemp(f"{version}-{identifier}")
         with zipfile.ZipFile(_fmu(version, identifier)) as z:
             z.extractall(target)
@@ -105,10 +107,12 @@ def _wine_env() -> dict[str, str]:
 
 def _arguments(version: str, identifier: str, md) -> list[str]:
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    names = ["q1", "q2", "qd1", "qd2", "tau1"] + (["mode"] if identifier == "CartPoleController"
-                                                  else ["E", "der(qd1)"])
+    if identifier in PLANT_STATES:
+        kind, states = PLANT_STATES[identifier]
+        names = [*states, "tau1", "E", "der(qd1)"]
+    else:
+        kind, names = "controller", ["q1", "q2", "qd1", "qd2", "tau1", "mode"]
     token = md.instantiationToken if version == "fmi3" else md.guid
-    kind = "controller" if identifier == "CartPoleController" else "cartpole"
     return [version, "LIBRARY", token, kind, *[str(vr[n]) for n in names]]
 
 
@@ -122,7 +126,7 @@ def _parse(output: str) -> dict[str, list]:
     return lines
 
 
-@pytest.mark.parametrize("version, identifier", DLL_CASES)
+@pytest.mark.parametrize("version, identifier", CASES)
 def test_dll_is_in_the_fmu_and_self_contained(version, identifier, extracted):
     folder = "x86_64-windows" if version == "fmi3" else "win64"
     dll = extracted[(version, identifier)] / "binaries" / folder / f"{identifier}.dll"
@@ -144,7 +148,7 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
     linux_folder, windows_folder = ("x86_64-linux", "x86_64-windows") if version == "fmi3" else ("linux64", "win64")
     so = root / "binaries" / linux_folder / f"{identifier}.so"
     dll = root / "binaries" / windows_folder / f"{identifier}.dll"
-    cartpole = identifier == "CartPole"
+    cartpole = identifier in PLANT_STATES   # a plant: with FMU states
     linux_state, windows_state = tmp_path / "linux.state", tmp_path / "windows.state"
 
     def on_linux(*files: str) -> dict[str, list]:

@@ -5,6 +5,10 @@
  * against the .dll and natively against the .so, and compares the two outputs.
  *
  *   win_driver fmi2|fmi3 LIBRARY TOKEN cartpole VR_q1 VR_q2 VR_qd1 VR_qd2 VR_tau1 VR_E VR_der_qd1 [SAVE [LOAD]]
+ *   win_driver fmi2|fmi3 LIBRARY TOKEN cartdoublepole VR_q1 VR_q2 VR_q3 VR_qd1 VR_qd2 VR_qd3 VR_tau1 VR_E VR_der_qd1
+ *              [SAVE [LOAD]]
+ *
+ * The plants run from q2 = 0.5 (cartpole) or pi - 0.5 (cartdoublepole), at rest, with tau1 = 0.3.
  *   win_driver fmi2|fmi3 LIBRARY TOKEN controller VR_q1 VR_q2 VR_qd1 VR_qd2 VR_tau1 VR_mode
  *
  * Value references come from the model description, read by the test. The Co-Simulation FMU
@@ -27,6 +31,22 @@
 #include "fmi3FunctionTypes.h"
 
 static void *library;
+
+/* a plant: its continuous states (q, then qd) and the variables the runs read; the value
+ * references are the states' in order, then tau1, E, der(qd1) */
+enum { MAX_STATES = 6 };
+typedef struct {
+    int n;           /* number of continuous states */
+    double start_q2; /* where the runs start from, at rest */
+    unsigned q2, qd2, tau1, E, der_qd1, states[MAX_STATES];
+} Plant;
+
+static Plant plant_of(int n, double start_q2, const unsigned *vr) {
+    Plant p = {.n = n, .start_q2 = start_q2, .q2 = vr[1], .qd2 = vr[n / 2 + 1], .tau1 = vr[n], .E = vr[n + 1],
+               .der_qd1 = vr[n + 2]};
+    for (int i = 0; i < n; i++) p.states[i] = vr[i];
+    return p;
+}
 
 typedef void (*Function)(void);
 
@@ -112,7 +132,7 @@ static void fmi2_logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Statu
     va_end(args);
 }
 
-static void fmi2_cartpole(const char *guid, const unsigned *vr) {
+static void fmi2_plant(const char *guid, const Plant *plant) {
     LOAD(fmi2InstantiateTYPE, fmi2Instantiate);
     LOAD(fmi2FreeInstanceTYPE, fmi2FreeInstance);
     LOAD(fmi2SetupExperimentTYPE, fmi2SetupExperiment);
@@ -136,13 +156,14 @@ static void fmi2_cartpole(const char *guid, const unsigned *vr) {
     LOAD(fmi2DeSerializeFMUstateTYPE, fmi2DeSerializeFMUstate);
     LOAD(fmi2TerminateTYPE, fmi2Terminate);
     const fmi2CallbackFunctions callbacks = {fmi2_logger, calloc, free, NULL, NULL};
-    const fmi2ValueReference q2 = vr[1], tau1 = vr[4], E = vr[5], der_qd1 = vr[6];
-    const fmi2ValueReference states[4] = {vr[0], vr[1], vr[2], vr[3]};
+    const fmi2ValueReference q2 = plant->q2, tau1 = plant->tau1, E = plant->E, der_qd1 = plant->der_qd1;
+    const fmi2ValueReference *states = plant->states;
+    const int n_x = plant->n;
 
     /* Model Exchange: RK4 with h = 1 ms over 2 s from q2 = 0.5, tau1 = 0.3 */
     fmi2Component me = fmi2Instantiate("me", fmi2ModelExchange, guid, "", &callbacks, fmi2False, fmi2False);
     if (!me) { fprintf(stderr, "fmi2Instantiate (ME) failed\n"); exit(3); }
-    const double start_q2 = 0.5, force = 0.3;
+    const double start_q2 = plant->start_q2, force = 0.3;
     check(fmi2SetupExperiment(me, fmi2False, 0.0, 0.0, fmi2False, 0.0), "fmi2SetupExperiment");
     check(fmi2EnterInitializationMode(me), "fmi2EnterInitializationMode");
     check(fmi2SetReal(me, &q2, 1, &start_q2), "fmi2SetReal");
@@ -151,10 +172,10 @@ static void fmi2_cartpole(const char *guid, const unsigned *vr) {
     fmi2EventInfo info;
     check(fmi2NewDiscreteStates(me, &info), "fmi2NewDiscreteStates");
     check(fmi2EnterContinuousTimeMode(me), "fmi2EnterContinuousTimeMode");
-    double x[4], k[4][4], y[4], t = 0.0;
+    double x[MAX_STATES], k[4][MAX_STATES], y[MAX_STATES], t = 0.0;
     const double h = 1e-3;
-    check(fmi2GetContinuousStates(me, x, 4), "fmi2GetContinuousStates");
-    const fmi2ValueReference knowns[3] = {vr[1], vr[3], vr[4]};
+    check(fmi2GetContinuousStates(me, x, n_x), "fmi2GetContinuousStates");
+    const fmi2ValueReference knowns[3] = {plant->q2, plant->qd2, plant->tau1};
     for (int j = 0; j < 3; j++) {
         const double seed = 1.0;
         double d = 0.0;
@@ -164,16 +185,16 @@ static void fmi2_cartpole(const char *guid, const unsigned *vr) {
     for (int n = 0; n < 2000; n++) {
         static const double c[4] = {0.0, 0.5, 0.5, 1.0};
         for (int s = 0; s < 4; s++) {
-            for (int i = 0; i < 4; i++) y[i] = x[i] + (s ? c[s] * h * k[s - 1][i] : 0.0);
+            for (int i = 0; i < n_x; i++) y[i] = x[i] + (s ? c[s] * h * k[s - 1][i] : 0.0);
             check(fmi2SetTime(me, t + c[s] * h), "fmi2SetTime");
-            check(fmi2SetContinuousStates(me, y, 4), "fmi2SetContinuousStates");
-            check(fmi2GetDerivatives(me, k[s], 4), "fmi2GetDerivatives");
+            check(fmi2SetContinuousStates(me, y, n_x), "fmi2SetContinuousStates");
+            check(fmi2GetDerivatives(me, k[s], n_x), "fmi2GetDerivatives");
         }
-        for (int i = 0; i < 4; i++) x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        for (int i = 0; i < n_x; i++) x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
         t = (n + 1) * h;
-        if ((n + 1) % 250 == 0) print_values("me", t, x, 4);
+        if ((n + 1) % 250 == 0) print_values("me", t, x, (size_t)n_x);
     }
-    check(fmi2SetContinuousStates(me, x, 4), "fmi2SetContinuousStates");
+    check(fmi2SetContinuousStates(me, x, n_x), "fmi2SetContinuousStates");
     double energy;
     check(fmi2GetReal(me, &E, 1, &energy), "fmi2GetReal");
     print_values("me_energy", t, &energy, 1);
@@ -190,7 +211,7 @@ static void fmi2_cartpole(const char *guid, const unsigned *vr) {
     check(fmi2ExitInitializationMode(cs), "fmi2ExitInitializationMode");
     unsigned char *bytes = NULL;
     size_t size = 0;
-    double first[4];
+    double first[MAX_STATES];
     for (int pass = 0; pass < 2; pass++) {
         for (int n = pass ? 500 : 0; n < 1000; n++) {
             check(fmi2DoStep(cs, n * 0.01, 0.01, fmi2True), "fmi2DoStep");
@@ -203,20 +224,20 @@ static void fmi2_cartpole(const char *guid, const unsigned *vr) {
                 check(fmi2FreeFMUstate(cs, &state), "fmi2FreeFMUstate");
             }
             if ((n + 1) % 100 == 0 && !pass) {
-                check(fmi2GetReal(cs, states, 4, x), "fmi2GetReal");
-                print_values("cs", (n + 1) * 0.01, x, 4);
+                check(fmi2GetReal(cs, states, (size_t)n_x, x), "fmi2GetReal");
+                print_values("cs", (n + 1) * 0.01, x, (size_t)n_x);
             }
         }
         if (!pass) {
-            check(fmi2GetReal(cs, states, 4, first), "fmi2GetReal");
+            check(fmi2GetReal(cs, states, (size_t)n_x, first), "fmi2GetReal");
             fmi2FMUstate state = NULL;
             check(fmi2DeSerializeFMUstate(cs, (const fmi2Byte *)bytes, size, &state), "fmi2DeSerializeFMUstate");
             check(fmi2SetFMUstate(cs, state), "fmi2SetFMUstate");
             check(fmi2FreeFMUstate(cs, &state), "fmi2FreeFMUstate");
         }
     }
-    check(fmi2GetReal(cs, states, 4, x), "fmi2GetReal");
-    printf("state_round_trip %s\n", memcmp(x, first, sizeof x) == 0 ? "identical" : "differs");
+    check(fmi2GetReal(cs, states, (size_t)n_x, x), "fmi2GetReal");
+    printf("state_round_trip %s\n", memcmp(x, first, (size_t)n_x * sizeof *x) == 0 ? "identical" : "differs");
     printf("state_bytes %zu\n", size);
     print_bytes("state_hex", bytes, size);
     save_state(bytes, size);
@@ -229,8 +250,8 @@ static void fmi2_cartpole(const char *guid, const unsigned *vr) {
         check(fmi2SetFMUstate(cs, state), "fmi2SetFMUstate");
         check(fmi2FreeFMUstate(cs, &state), "fmi2FreeFMUstate");
         for (int n = 500; n < 1000; n++) check(fmi2DoStep(cs, n * 0.01, 0.01, fmi2True), "fmi2DoStep");
-        check(fmi2GetReal(cs, states, 4, x), "fmi2GetReal");
-        print_values("restored_final", 10.0, x, 4);
+        check(fmi2GetReal(cs, states, (size_t)n_x, x), "fmi2GetReal");
+        print_values("restored_final", 10.0, x, (size_t)n_x);
         free(foreign);
     }
     check(fmi2Terminate(cs), "fmi2Terminate");
@@ -278,7 +299,7 @@ static void fmi3_logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3Stri
     fprintf(stderr, "[%d %s] %s\n", (int)status, category, message);
 }
 
-static void fmi3_cartpole(const char *token, const unsigned *vr) {
+static void fmi3_plant(const char *token, const Plant *plant) {
     LOAD(fmi3InstantiateModelExchangeTYPE, fmi3InstantiateModelExchange);
     LOAD(fmi3InstantiateCoSimulationTYPE, fmi3InstantiateCoSimulation);
     LOAD(fmi3FreeInstanceTYPE, fmi3FreeInstance);
@@ -302,9 +323,10 @@ static void fmi3_cartpole(const char *token, const unsigned *vr) {
     LOAD(fmi3SerializeFMUStateTYPE, fmi3SerializeFMUState);
     LOAD(fmi3DeserializeFMUStateTYPE, fmi3DeserializeFMUState);
     LOAD(fmi3TerminateTYPE, fmi3Terminate);
-    const fmi3ValueReference q2 = vr[1], tau1 = vr[4], E = vr[5], der_qd1 = vr[6];
-    const fmi3ValueReference states[4] = {vr[0], vr[1], vr[2], vr[3]};
-    const double start_q2 = 0.5, force = 0.3;
+    const fmi3ValueReference q2 = plant->q2, tau1 = plant->tau1, E = plant->E, der_qd1 = plant->der_qd1;
+    const fmi3ValueReference *states = plant->states;
+    const int n_x = plant->n;
+    const double start_q2 = plant->start_q2, force = 0.3;
     fmi3Boolean b[5];
     double next_event;
 
@@ -316,10 +338,10 @@ static void fmi3_cartpole(const char *token, const unsigned *vr) {
     check(fmi3ExitInitializationMode(me), "fmi3ExitInitializationMode");
     check(fmi3UpdateDiscreteStates(me, &b[0], &b[1], &b[2], &b[3], &b[4], &next_event), "fmi3UpdateDiscreteStates");
     check(fmi3EnterContinuousTimeMode(me), "fmi3EnterContinuousTimeMode");
-    double x[4], k[4][4], y[4], t = 0.0;
+    double x[MAX_STATES], k[4][MAX_STATES], y[MAX_STATES], t = 0.0;
     const double h = 1e-3;
-    check(fmi3GetContinuousStates(me, x, 4), "fmi3GetContinuousStates");
-    const fmi3ValueReference knowns[3] = {vr[1], vr[3], vr[4]};
+    check(fmi3GetContinuousStates(me, x, n_x), "fmi3GetContinuousStates");
+    const fmi3ValueReference knowns[3] = {plant->q2, plant->qd2, plant->tau1};
     for (int j = 0; j < 3; j++) {
         const double seed = 1.0;
         double d = 0.0, a = 0.0;
@@ -332,16 +354,16 @@ static void fmi3_cartpole(const char *token, const unsigned *vr) {
     for (int n = 0; n < 2000; n++) {
         static const double c[4] = {0.0, 0.5, 0.5, 1.0};
         for (int s = 0; s < 4; s++) {
-            for (int i = 0; i < 4; i++) y[i] = x[i] + (s ? c[s] * h * k[s - 1][i] : 0.0);
+            for (int i = 0; i < n_x; i++) y[i] = x[i] + (s ? c[s] * h * k[s - 1][i] : 0.0);
             check(fmi3SetTime(me, t + c[s] * h), "fmi3SetTime");
-            check(fmi3SetContinuousStates(me, y, 4), "fmi3SetContinuousStates");
-            check(fmi3GetContinuousStateDerivatives(me, k[s], 4), "fmi3GetContinuousStateDerivatives");
+            check(fmi3SetContinuousStates(me, y, n_x), "fmi3SetContinuousStates");
+            check(fmi3GetContinuousStateDerivatives(me, k[s], n_x), "fmi3GetContinuousStateDerivatives");
         }
-        for (int i = 0; i < 4; i++) x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        for (int i = 0; i < n_x; i++) x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
         t = (n + 1) * h;
-        if ((n + 1) % 250 == 0) print_values("me", t, x, 4);
+        if ((n + 1) % 250 == 0) print_values("me", t, x, (size_t)n_x);
     }
-    check(fmi3SetContinuousStates(me, x, 4), "fmi3SetContinuousStates");
+    check(fmi3SetContinuousStates(me, x, n_x), "fmi3SetContinuousStates");
     double energy;
     check(fmi3GetFloat64(me, &E, 1, &energy, 1), "fmi3GetFloat64");
     print_values("me_energy", t, &energy, 1);
@@ -357,7 +379,7 @@ static void fmi3_cartpole(const char *token, const unsigned *vr) {
     check(fmi3ExitInitializationMode(cs), "fmi3ExitInitializationMode");
     unsigned char *bytes = NULL;
     size_t size = 0;
-    double first[4], last_time = 0.0;
+    double first[MAX_STATES], last_time = 0.0;
     for (int pass = 0; pass < 2; pass++) {
         for (int n = pass ? 500 : 0; n < 1000; n++) {
             check(fmi3DoStep(cs, n * 0.01, 0.01, fmi3True, &b[0], &b[1], &b[2], &last_time), "fmi3DoStep");
@@ -371,20 +393,20 @@ static void fmi3_cartpole(const char *token, const unsigned *vr) {
                 check(fmi3FreeFMUState(cs, &state), "fmi3FreeFMUState");
             }
             if ((n + 1) % 100 == 0 && !pass) {
-                check(fmi3GetFloat64(cs, states, 4, x, 4), "fmi3GetFloat64");
-                print_values("cs", last_time, x, 4);
+                check(fmi3GetFloat64(cs, states, (size_t)n_x, x, (size_t)n_x), "fmi3GetFloat64");
+                print_values("cs", last_time, x, (size_t)n_x);
             }
         }
         if (!pass) {
-            check(fmi3GetFloat64(cs, states, 4, first, 4), "fmi3GetFloat64");
+            check(fmi3GetFloat64(cs, states, (size_t)n_x, first, (size_t)n_x), "fmi3GetFloat64");
             fmi3FMUState state = NULL;
             check(fmi3DeserializeFMUState(cs, bytes, size, &state), "fmi3DeserializeFMUState");
             check(fmi3SetFMUState(cs, state), "fmi3SetFMUState");
             check(fmi3FreeFMUState(cs, &state), "fmi3FreeFMUState");
         }
     }
-    check(fmi3GetFloat64(cs, states, 4, x, 4), "fmi3GetFloat64");
-    printf("state_round_trip %s\n", memcmp(x, first, sizeof x) == 0 ? "identical" : "differs");
+    check(fmi3GetFloat64(cs, states, (size_t)n_x, x, (size_t)n_x), "fmi3GetFloat64");
+    printf("state_round_trip %s\n", memcmp(x, first, (size_t)n_x * sizeof *x) == 0 ? "identical" : "differs");
     printf("state_bytes %zu\n", size);
     print_bytes("state_hex", bytes, size);
     save_state(bytes, size);
@@ -398,8 +420,8 @@ static void fmi3_cartpole(const char *token, const unsigned *vr) {
         check(fmi3FreeFMUState(cs, &state), "fmi3FreeFMUState");
         for (int n = 500; n < 1000; n++)
             check(fmi3DoStep(cs, n * 0.01, 0.01, fmi3True, &b[0], &b[1], &b[2], &last_time), "fmi3DoStep");
-        check(fmi3GetFloat64(cs, states, 4, x, 4), "fmi3GetFloat64");
-        print_values("restored_final", 10.0, x, 4);
+        check(fmi3GetFloat64(cs, states, (size_t)n_x, x, (size_t)n_x), "fmi3GetFloat64");
+        print_values("restored_final", 10.0, x, (size_t)n_x);
         free(foreign);
     }
     check(fmi3Terminate(cs), "fmi3Terminate");
@@ -441,19 +463,20 @@ static void fmi3_controller(const char *token, const unsigned *vr) {
 
 int main(int argc, char **argv) {
     if (argc < 5) {
-        fprintf(stderr, "usage: %s fmi2|fmi3 LIBRARY TOKEN cartpole|controller VR...\n", argv[0]);
+        fprintf(stderr, "usage: %s fmi2|fmi3 LIBRARY TOKEN cartpole|cartdoublepole|controller VR...\n", argv[0]);
         return 2;
     }
     const int fmi3 = strcmp(argv[1], "fmi3") == 0;
     const int controller = strcmp(argv[4], "controller") == 0;
-    const int n_vr = controller ? 6 : 7;
+    const int n_states = strcmp(argv[4], "cartdoublepole") == 0 ? 6 : 4;   /* a plant's */
+    const int n_vr = controller ? 6 : n_states + 3;
     if (argc < 5 + n_vr || argc > 5 + n_vr + (controller ? 0 : 2)) {
         fprintf(stderr, "%s needs %d value references%s\n", argv[4], n_vr, controller ? "" : " [SAVE [LOAD]]");
         return 2;
     }
     if (argc > 5 + n_vr) save_path = argv[5 + n_vr];
     if (argc > 6 + n_vr) load_path = argv[6 + n_vr];
-    unsigned vr[7];
+    unsigned vr[MAX_STATES + 3];
     for (int i = 0; i < n_vr; i++) vr[i] = (unsigned)strtoul(argv[5 + i], NULL, 10);
 #ifdef _WIN32
     library = (void *)LoadLibraryA(argv[2]);
@@ -464,10 +487,14 @@ int main(int argc, char **argv) {
         fprintf(stderr, "cannot load %s\n", argv[2]);
         return 2;
     }
+    /* the cart-pole falls from 0.5 rad and swings; the double pendulum swings from 0.5 rad short of hanging
+     * down (falling from near upright it is chaotic: the platforms' last-bit differences of libm would grow
+     * to any size within 10 s) */
+    const Plant plant = plant_of(n_states, n_states == 4 ? 0.5 : 3.141592653589793 - 0.5, vr);
     if (fmi3)
-        controller ? fmi3_controller(argv[3], vr) : fmi3_cartpole(argv[3], vr);
+        controller ? fmi3_controller(argv[3], vr) : fmi3_plant(argv[3], &plant);
     else
-        controller ? fmi2_controller(argv[3], vr) : fmi2_cartpole(argv[3], vr);
+        controller ? fmi2_controller(argv[3], vr) : fmi2_plant(argv[3], &plant);
     printf("failures %d\n", failures);
     return failures ? 1 : 0;
 }
