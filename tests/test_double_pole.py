@@ -625,3 +625,39 @@ def test_model_description_declares_the_issue_s_interface(double_pole_md):
     units = dict(m1="kg", l2="m", g="m/s2", fp="N.s/m", fa2="N.m.s/rad", q2="rad", qd1="m/s", tau1="N", tau3="N.m",
                  E="J", tip3_y="m")
     assert {k: by_name[k].unit for k in units} == units
+
+
+def test_declared_dependencies_are_the_jacobian_s_structure(evaluator, double_pole_md):
+    """ModelStructure: every entry of the Jacobian that is not declared is zero (exactly, or to
+    1e-12 of the entry scale for q1, which enters the dynamics only through rounding: gravity is
+    rotated into the joint frames and back), and every declared one is non-zero somewhere."""
+    by_vr = {v.valueReference: v.name for v in double_pole_md.modelVariables if v.type == "Real"}
+    declared = {}
+    for unknown in [*double_pole_md.outputs, *double_pole_md.derivatives]:
+        declared[unknown.variable.name] = {d.name for d in unknown.dependencies}
+    seen = np.zeros((len(UNKNOWNS), len(KNOWNS)), dtype=bool)
+    for p, z in jacobian_points(seed=161, n=20):
+        initialize_me(evaluator.fmu, evaluator.vr, p)
+        J, f = evaluator.jacobian(z), evaluator.f(z)
+        S = np.maximum(np.abs(J), np.maximum(1.0, np.abs(f))[:, None] / np.maximum(1.0, np.abs(z))[None, :])
+        for i, u in enumerate(UNKNOWNS):
+            for j, k in enumerate(KNOWNS):
+                if k in declared[u]:
+                    seen[i, j] |= J[i, j] != 0.0
+                elif k == "q1":
+                    assert abs(J[i, j]) <= 1e-12 * S[i, j], (u, k, J[i, j])
+                else:
+                    assert J[i, j] == 0.0, (u, k, J[i, j])
+    expected = np.array([[k in declared[u] for k in KNOWNS] for u in UNKNOWNS])
+    assert np.array_equal(seen, expected), [(UNKNOWNS[i], KNOWNS[j]) for i, j in zip(*np.nonzero(seen != expected))]
+    assert set(by_vr.values()) >= set(UNKNOWNS)
+
+
+def test_fmi3_refuses_a_bad_parameter_naming_it(make_double_pole3, dvr3):
+    fmu, log = make_double_pole3("CS", name="bad3")
+    fmu.setFloat64([dvr3["l3"]], [-0.5])
+    with pytest.raises(Exception):
+        fmu.enterInitializationMode(startTime=0.0)
+        fmu.exitInitializationMode()
+    (message,) = log.errors()
+    assert re.search(r"fmi3ExitInitializationMode.*parameter l3 = -0.5 is invalid", message), message
