@@ -31,7 +31,7 @@ import double_pole_reference as ref
 from double_pole_support import *  # noqa: F403 (fixtures: make_double_pole, dvr, make_double_pole3, dvr3, ...)
 from double_pole_support import DoublePoleChain, initialize_me, me_derivatives, ptr
 from fmi3_support import to_continuous_time, to_step_mode, set_states, serialize, restore
-from test_mechanics import RTOL, assert_close, fd_scale
+from test_mechanics import assert_close, fd_scale
 
 N_POINTS = 1200
 STATES, INPUTS = ref.STATE_NAMES, ref.INPUT_NAMES

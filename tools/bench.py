@@ -4,8 +4,9 @@ Builds the FMUs, compiles bench/bench.c with the model's own sources (the FMU's
 compiler flags), and measures, in one run so that ratios hold on a noisy machine:
 
   derivatives     ns per call (bench/bench.c: closed form, sc_forward_dynamics, the
-                  FMI path) and instructions per call under callgrind, counting only
-                  the function of interest (--toggle-collect), libm's sincos apart
+                  FMI path; the double pendulum's chain of CartDoublePole, compiled for its
+                  shape and for any shape) and instructions per call under callgrind,
+                  counting only the function of interest (--toggle-collect), libm's sincos apart
   co-simulation   simulated s per wall s at 1 ms and 10 ms communication steps for both
                   integrators (explicit Dormand-Prince, CVODE BDF), their counters per
                   simulated s and error, RK4 at the explicit integrator's error, the stiff
@@ -387,7 +388,7 @@ def double_pole_table(ns: dict, cg: dict) -> list[str]:
                      f"{_f(ins / base if ins and base else None, '.2f')} | " + " | ".join(cells) + " |")
     lines += ["", "The cart-pole's same path: `cartpole_rod_forward_dynamics` (its pole a rigid body with inertia, "
               "as both of these poles) and `sc_forward_dynamics` on the cart-pole. The peers' figures are quoted for "
-              "the two-joint cart-pole, not measured here; a third joint costs them more too.", ""]
+              "the two-joint cart-pole, not measured here.", ""]
     return lines
 
 
