@@ -661,3 +661,19 @@ def test_fmi3_refuses_a_bad_parameter_naming_it(make_double_pole3, dvr3):
         fmu.exitInitializationMode()
     (message,) = log.errors()
     assert re.search(r"fmi3ExitInitializationMode.*parameter l3 = -0.5 is invalid", message), message
+
+
+def test_overflowing_state_refused_with_a_message_not_a_nan(make_double_pole, dvr):
+    """Finite but huge velocities overflow the centrifugal terms: fmi2GetDerivatives refuses with
+    the state in the message and hands out nothing (no NaN)."""
+    from fmpy.fmi1 import FMICallException
+    fmu, log = make_double_pole("ME")
+    initialize_me(fmu, dvr, ref.Params())
+    huge = np.array([0.0, 0.3, -0.2, 0.0, 1e160, 1e160])
+    dx = np.full(6, 7.0)
+    fmu.setContinuousStates(ptr(huge), 6)
+    with pytest.raises(FMICallException):
+        fmu.getDerivatives(ptr(dx), 6)
+    assert np.all(dx == 7.0)
+    (message,) = errors(log)
+    assert "not finite" in message and "qd2 = 1e+160" in message, message
