@@ -229,7 +229,7 @@ def write_fmu(model: ModelBuild, parsed: codegen.Model, binary: Path, sources: l
 # the models' Newton-Euler chains: (model folder, its chain, its ctypes shim in tests/c/), for the test
 # library and the benchmark (tools/bench.py), which run them outside their FMUs
 MODEL_CHAINS = [("cartpole", "cartpole_chain.c", "mechanics_shim.c"),
-                       ("cartdoublepole", "cartdoublepole_chain.c", "cartdoublepole_shim.c")]
+                ("cartdoublepole", "cartdoublepole_chain.c", "cartdoublepole_shim.c")]
 
 
 def build_test_library(cc: str, out_dir: Path = BUILD / "test", cflags: list[str] = CFLAGS) -> Path:

@@ -148,7 +148,7 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
     linux_folder, windows_folder = ("x86_64-linux", "x86_64-windows") if version == "fmi3" else ("linux64", "win64")
     so = root / "binaries" / linux_folder / f"{identifier}.so"
     dll = root / "binaries" / windows_folder / f"{identifier}.dll"
-    cartpole = identifier in PLANT_STATES   # a plant: with FMU states
+    plant = identifier in PLANT_STATES   # with FMU states (the controller runs without)
     linux_state, windows_state = tmp_path / "linux.state", tmp_path / "windows.state"
 
     def on_linux(*files: str) -> dict[str, list]:
@@ -161,13 +161,13 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
         return "Z:" + str(path).replace("/", "\\")
 
     # Linux saves its state; the DLL saves its own and restores Linux's; Linux restores the DLL's
-    a = on_linux(*([str(linux_state)] if cartpole else []))
-    files = [windows_path(windows_state), windows_path(linux_state)] if cartpole else []
+    a = on_linux(*([str(linux_state)] if plant else []))
+    files = [windows_path(windows_state), windows_path(linux_state)] if plant else []
     windows = subprocess.run(["wine", str(exe), *[windows_path(dll) if a == "LIBRARY" else a for a in arguments],
                               *files], capture_output=True, text=True, timeout=600, env=_wine_env())
     assert windows.returncode == 0, windows.stdout + windows.stderr
     b = _parse(windows.stdout.replace("\r", ""))
-    assert a.keys() | ({"restored_final 10"} if cartpole else set()) == b.keys() and len(a) > 10
+    assert a.keys() | ({"restored_final 10"} if plant else set()) == b.keys() and len(a) > 10
     assert a["failures"] == b["failures"] == ["0"]
     worst = 0.0
 
@@ -177,7 +177,7 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
         for u, v in zip(map(float, x), map(float, y)):
             worst = max(worst, abs(u - v) / max(1.0, abs(u)))
 
-    if cartpole:
+    if plant:
         assert a["state_round_trip"] == b["state_round_trip"] == ["identical"]
         # the portable format: the states at 5 s have the same layout, header and integers on both,
         # their Real values (the result of 500 integrator steps) agree as the outputs do
