@@ -31,7 +31,7 @@ import double_pole_reference as ref
 from double_pole_support import *  # noqa: F403 (fixtures: make_double_pole, dvr, make_double_pole3, dvr3, ...)
 from double_pole_support import DoublePoleChain, initialize_me, me_derivatives, ptr
 from fmi3_support import to_continuous_time, to_step_mode, set_states, serialize, restore
-from test_mechanics import RTOL, assert_close, fd_scale
+from test_mechanics import assert_close, fd_scale
 
 N_POINTS = 1200
 STATES, INPUTS = ref.STATE_NAMES, ref.INPUT_NAMES
@@ -625,3 +625,55 @@ def test_model_description_declares_the_issue_s_interface(double_pole_md):
     units = dict(m1="kg", l2="m", g="m/s2", fp="N.s/m", fa2="N.m.s/rad", q2="rad", qd1="m/s", tau1="N", tau3="N.m",
                  E="J", tip3_y="m")
     assert {k: by_name[k].unit for k in units} == units
+
+
+def test_declared_dependencies_are_the_jacobian_s_structure(evaluator, double_pole_md):
+    """ModelStructure: every entry of the Jacobian that is not declared is zero (exactly, or to
+    1e-12 of the entry scale for q1, which enters the dynamics only through rounding: gravity is
+    rotated into the joint frames and back), and every declared one is non-zero somewhere."""
+    by_vr = {v.valueReference: v.name for v in double_pole_md.modelVariables if v.type == "Real"}
+    declared = {}
+    for unknown in [*double_pole_md.outputs, *double_pole_md.derivatives]:
+        declared[unknown.variable.name] = {d.name for d in unknown.dependencies}
+    seen = np.zeros((len(UNKNOWNS), len(KNOWNS)), dtype=bool)
+    for p, z in jacobian_points(seed=161, n=20):
+        initialize_me(evaluator.fmu, evaluator.vr, p)
+        J, f = evaluator.jacobian(z), evaluator.f(z)
+        S = np.maximum(np.abs(J), np.maximum(1.0, np.abs(f))[:, None] / np.maximum(1.0, np.abs(z))[None, :])
+        for i, u in enumerate(UNKNOWNS):
+            for j, k in enumerate(KNOWNS):
+                if k in declared[u]:
+                    seen[i, j] |= J[i, j] != 0.0
+                elif k == "q1":
+                    assert abs(J[i, j]) <= 1e-12 * S[i, j], (u, k, J[i, j])
+                else:
+                    assert J[i, j] == 0.0, (u, k, J[i, j])
+    expected = np.array([[k in declared[u] for k in KNOWNS] for u in UNKNOWNS])
+    assert np.array_equal(seen, expected), [(UNKNOWNS[i], KNOWNS[j]) for i, j in zip(*np.nonzero(seen != expected))]
+    assert set(by_vr.values()) >= set(UNKNOWNS)
+
+
+def test_fmi3_refuses_a_bad_parameter_naming_it(make_double_pole3, dvr3):
+    fmu, log = make_double_pole3("CS", name="bad3")
+    fmu.setFloat64([dvr3["l3"]], [-0.5])
+    with pytest.raises(Exception):
+        fmu.enterInitializationMode(startTime=0.0)
+        fmu.exitInitializationMode()
+    (message,) = log.errors()
+    assert re.search(r"fmi3ExitInitializationMode.*parameter l3 = -0.5 is invalid", message), message
+
+
+def test_overflowing_state_refused_with_a_message_not_a_nan(make_double_pole, dvr):
+    """Finite but huge velocities overflow the centrifugal terms: fmi2GetDerivatives refuses with
+    the state in the message and hands out nothing (no NaN)."""
+    from fmpy.fmi1 import FMICallException
+    fmu, log = make_double_pole("ME")
+    initialize_me(fmu, dvr, ref.Params())
+    huge = np.array([0.0, 0.3, -0.2, 0.0, 1e160, 1e160])
+    dx = np.full(6, 7.0)
+    fmu.setContinuousStates(ptr(huge), 6)
+    with pytest.raises(FMICallException):
+        fmu.getDerivatives(ptr(dx), 6)
+    assert np.all(dx == 7.0)
+    (message,) = errors(log)
+    assert "not finite" in message and "qd2 = 1e+160" in message, message
