@@ -177,16 +177,6 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
     return true;
 }
 
-/* no hidden state (model_state_count = 0): the integrator does the whole step */
-bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log) {
-    (void)workspace;
-    (void)values;
-    (void)t;
-    (void)h;
-    (void)log;
-    return true;
-}
-
 bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
                                   double *tangent, bool outputs, FmuInstance *log) {
     CartDoublePoleWorkspace *w = workspace;
@@ -214,17 +204,8 @@ bool model_directional_derivative(void *workspace, const FmuValues *values, cons
     return true;
 }
 
-/* everything CartDoublePole computes follows from its variables */
-const size_t model_state_count = 0;
-
-void model_get_state(const void *workspace, double *state) {
-    (void)workspace;
-    (void)state;
-}
-
-bool model_set_state(void *workspace, const double *state, FmuInstance *log) {
-    (void)workspace;
-    (void)state;
-    (void)log;
-    return true;
-}
+/* everything CartDoublePole computes follows from its variables: no hidden state, and the
+ * framework's model_step, model_state_count, model_get_state and model_set_state */
+#define FMU_MODEL_HAS_DERIVATIVES
+#define FMU_MODEL_HAS_DIRECTIONAL_DERIVATIVE
+#include "fmu_model_defaults.h"

@@ -104,49 +104,6 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
     return true;
 }
 
-bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log) {
-    /* never called: no continuous states */
-    (void)workspace;
-    (void)values;
-    (void)x;
-    (void)dx;
-    (void)log;
-    return true;
-}
-
-bool model_step(void *workspace, FmuValues *values, double t, double h, FmuInstance *log) {
-    /* never called: no model state to commit */
-    (void)workspace;
-    (void)values;
-    (void)t;
-    (void)h;
-    (void)log;
-    return true;
-}
-
-bool model_directional_derivative(void *workspace, const FmuValues *values, const double *seed,
-                                  double *tangent, bool outputs, FmuInstance *log) {
-    /* never called: the model description does not declare providesDirectionalDerivative */
-    (void)workspace;
-    (void)values;
-    (void)seed;
-    (void)tangent;
-    (void)outputs;
-    fmu_log_error(log, "directional derivatives are not provided by this model");
-    return false;
-}
-
-/* everything the controller computes follows from its variables */
-const size_t model_state_count = 0;
-
-void model_get_state(const void *workspace, double *state) {
-    (void)workspace;
-    (void)state;
-}
-
-bool model_set_state(void *workspace, const double *state, FmuInstance *log) {
-    (void)workspace;
-    (void)state;
-    (void)log;
-    return true;
-}
+/* no continuous states, no directional derivatives, nothing but its variables to remember:
+ * the framework's hooks for all of that */
+#include "fmu_model_defaults.h"
