@@ -1,9 +1,7 @@
-/* Flat entry points into the Newton-Euler unit for the ctypes tests (tests/mechanics.py).
- * Not part of any FMU. */
+/* Flat entry points into the Newton-Euler unit for the ctypes tests (tests/mechanics.py): the
+ * cart-pole's chain by the shared ones of chain_shim.h, and a general chain. Not part of any FMU. */
 #include "cartpole_chain.h"
-#include "serial_chain.h"
-
-#define EXPORT __attribute__((visibility("default")))
+#include "chain_shim.h"
 
 /* params: m1 m2 l g fp fa m_rod */
 static const ScAlgorithms *cartpole(const double *params, SerialChain *chain) {
@@ -15,35 +13,19 @@ static const ScAlgorithms *cartpole(const double *params, SerialChain *chain) {
  * with a point-mass pole (cartpole_algorithms), 2 for the one with a rod that has mass
  * (cartpole_rod_algorithms), 0 for sc_any_shape */
 EXPORT int shim_cartpole_has_compiled_shape(const double *params) {
-    SerialChain chain;
-    const ScAlgorithms *algorithms = cartpole(params, &chain);
-    return algorithms == &cartpole_algorithms ? 1 : algorithms == &cartpole_rod_algorithms ? 2 : 0;
+    return shim_compiled_shape(cartpole, params, &cartpole_algorithms, &cartpole_rod_algorithms);
 }
 
 EXPORT void shim_cartpole_inverse_dynamics(const double *params, const double *q, const double *qd,
                                            const double *qdd, double *tau) {
-    SerialChain chain;
-    SerialChainData data;
-    cartpole(params, &chain);
-    sc_inverse_dynamics(&chain, &data, q, qd, qdd, tau);
+    shim_inverse_dynamics(cartpole, params, q, qd, qdd, tau);
 }
 
-/* M (row-major 2x2), bias = C + f, and qdd = M^-1 (tau - bias), by the forward dynamics
- * the FMU uses, or with any_shape by sc_forward_dynamics; returns 0 when M is not SPD */
+/* M is row-major 2x2 */
 EXPORT int shim_cartpole_forward_dynamics(const double *params, const double *q, const double *qd,
                                           const double *tau, double *M, double *bias, double *qdd,
                                           double *energy, int any_shape) {
-    SerialChain chain;
-    SerialChainData data;
-    const ScAlgorithms *for_its_shape = cartpole(params, &chain);
-    const ScAlgorithms *algorithms = any_shape ? &sc_any_shape : for_its_shape;
-    if (!algorithms->forward_dynamics(&chain, &data, q, qd, tau, qdd)) return 0;
-    for (int i = 0; i < 2; i++) {
-        bias[i] = data.bias[i];
-        for (int j = 0; j < 2; j++) M[2 * i + j] = data.M[i][j];
-    }
-    *energy = algorithms->energy(&chain, &data, qd);
-    return 1;
+    return shim_forward_dynamics(cartpole, params, q, qd, tau, M, bias, qdd, energy, any_shape);
 }
 
 /* A general chain from flat arrays: type[n] (0 prismatic, 1 revolute), axis[n],
