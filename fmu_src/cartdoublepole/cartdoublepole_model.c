@@ -5,6 +5,7 @@
 
 #include "cartdoublepole_chain.h"
 #include "fmu_model.h"
+#include "fmu_parameters.h"
 #include "model_variables.h"
 
 enum { N_JOINTS = 3, N_STATES = 2 * N_JOINTS };
@@ -22,73 +23,35 @@ typedef struct {
 
 const size_t model_workspace_size = sizeof(CartDoublePoleWorkspace);
 
-/* A parameter that must be finite and above (strict) or at least a bound. */
-typedef struct {
-    const char *name;
-    unsigned vr;
-    bool strict;
-    const char *meaning;
-} Bounded;
-
-static const Bounded bounded[] = {
-    {"m1", VR_m1, true, "the cart mass"},
-    {"m2", VR_m2, false, "the point mass at the end of pole 1"},
-    {"m3", VR_m3, false, "the point mass at the end of pole 2"},
-    {"m_rod2", VR_m_rod2, false, "the rod mass of pole 1"},
-    {"m_rod3", VR_m_rod3, false, "the rod mass of pole 2"},
-    {"l2", VR_l2, true, "the length of pole 1"},
-    {"l3", VR_l3, true, "the length of pole 2"},
-    {"fp", VR_fp, false, "the rail friction"},
-    {"fa2", VR_fa2, false, "the friction of the hinge of pole 1"},
-    {"fa3", VR_fa3, false, "the friction of the hinge between the poles"},
+static const FmuParameterRule rules[] = {
+    {"m1", VR_m1, FMU_POSITIVE, "the cart mass"},
+    {"m2", VR_m2, FMU_NON_NEGATIVE, "the point mass at the end of pole 1"},
+    {"m3", VR_m3, FMU_NON_NEGATIVE, "the point mass at the end of pole 2"},
+    {"m_rod2", VR_m_rod2, FMU_NON_NEGATIVE, "the rod mass of pole 1"},
+    {"m_rod3", VR_m_rod3, FMU_NON_NEGATIVE, "the rod mass of pole 2"},
+    {"l2", VR_l2, FMU_POSITIVE, "the length of pole 1"},
+    {"l3", VR_l3, FMU_POSITIVE, "the length of pole 2"},
+    {"fp", VR_fp, FMU_NON_NEGATIVE, "the rail friction"},
+    {"fa2", VR_fa2, FMU_NON_NEGATIVE, "the friction of the hinge of pole 1"},
+    {"fa3", VR_fa3, FMU_NON_NEGATIVE, "the friction of the hinge between the poles"},
+    {"g", VR_g, FMU_FINITE, "gravity"},
+    {"rtol", VR_rtol, FMU_OPEN_UNIT, "the relative tolerance"},
+    /* the initial state (before initialization also the states themselves) */
+    {"q1_start", VR_q1_start, FMU_FINITE, "the initial state"},
+    {"q2_start", VR_q2_start, FMU_FINITE, "the initial state"},
+    {"q3_start", VR_q3_start, FMU_FINITE, "the initial state"},
+    {"qd1_start", VR_qd1_start, FMU_FINITE, "the initial state"},
+    {"qd2_start", VR_qd2_start, FMU_FINITE, "the initial state"},
+    {"qd3_start", VR_qd3_start, FMU_FINITE, "the initial state"},
 };
-
-static const struct { const char *name; unsigned vr; } starts[] = {
-    {"q1_start", VR_q1_start}, {"q2_start", VR_q2_start}, {"q3_start", VR_q3_start},
-    {"qd1_start", VR_qd1_start}, {"qd2_start", VR_qd2_start}, {"qd3_start", VR_qd3_start}};
-
-/* A pole needs mass (point mass or rod, either may be zero): without, it has no inertia about
- * its hinge and M is singular. */
-static bool pole_has_mass(FmuInstance *log, int pole, const char *m_name, double m, const char *rod_name,
-                          double m_rod) {
-    if (m + m_rod > 0.0) return true;
-    fmu_log_error(log, "parameters %s = %g and %s = %g are invalid: pole %d has no mass, %s + %s must be > 0 "
-                       "(one of its point mass and its rod mass may be zero)",
-                  m_name, m, rod_name, m_rod, pole, m_name, rod_name);
-    return false;
-}
 
 bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
     CartDoublePoleWorkspace *w = workspace;
     const double *r = values->real;
-    bool ok = true;
-    /* every check runs, so that every invalid parameter is reported */
-    for (size_t i = 0; i < sizeof bounded / sizeof bounded[0]; i++) {
-        const Bounded *b = &bounded[i];
-        const double v = r[b->vr];
-        if (isfinite(v) && (b->strict ? v > 0.0 : v >= 0.0)) continue;
-        fmu_log_error(log, "parameter %s = %g is invalid: %s must be finite and %s 0", b->name, v, b->meaning,
-                      b->strict ? ">" : ">=");
-        ok = false;
-    }
-    if (!isfinite(r[VR_g])) {
-        fmu_log_error(log, "parameter g = %g is invalid: gravity must be finite", r[VR_g]);
-        ok = false;
-    }
-    if (!(r[VR_rtol] > 0.0 && r[VR_rtol] < 1.0)) {
-        fmu_log_error(log, "parameter rtol = %g is invalid: the relative tolerance must lie in (0, 1)", r[VR_rtol]);
-        ok = false;
-    }
-    /* the initial state (before initialization also the states themselves) */
-    for (size_t i = 0; i < sizeof starts / sizeof starts[0]; i++) {
-        if (isfinite(r[starts[i].vr])) continue;
-        fmu_log_error(log, "parameter %s = %g is invalid: the initial state must be finite", starts[i].name,
-                      r[starts[i].vr]);
-        ok = false;
-    }
-    if (!ok) return false;
-    ok = pole_has_mass(log, 1, "m2", r[VR_m2], "m_rod2", r[VR_m_rod2]);
-    ok &= pole_has_mass(log, 2, "m3", r[VR_m3], "m_rod3", r[VR_m_rod3]);
+    if (!fmu_check_parameters(rules, sizeof rules / sizeof rules[0], r, log)) return false;
+    /* a pole without mass has no inertia about its hinge: M is singular */
+    bool ok = fmu_check_body_has_mass("pole 1", "m2", r[VR_m2], "m_rod2", r[VR_m_rod2], log);
+    ok &= fmu_check_body_has_mass("pole 2", "m3", r[VR_m3], "m_rod3", r[VR_m_rod3], log);
     if (!ok) return false;
 
     /* valid one by one, masses and lengths can still overflow (or underflow) the terms of M:

@@ -5,6 +5,7 @@
 
 #include "balance_law.h"
 #include "fmu_model.h"
+#include "fmu_parameters.h"
 #include "model_variables.h"
 
 typedef struct {
@@ -20,51 +21,36 @@ const size_t model_workspace_size = sizeof(ControllerWorkspace);
 
 static double saturate(double x) { return x > INPUT_LIMIT ? INPUT_LIMIT : x < -INPUT_LIMIT ? -INPUT_LIMIT : x; }
 
-static bool at_least(FmuInstance *log, const char *name, double value, double bound, bool strict) {
-    if (isfinite(value) && (strict ? value > bound : value >= bound)) return true;
-    fmu_log_error(log, "parameter %s = %g is invalid: it must be finite and %s %g", name, value,
-                  strict ? ">" : ">=", bound);
-    return false;
-}
-
-/* each of a pole's two masses may be zero, not both: the pole needs inertia about its hinge */
-static bool pole_has_mass(FmuInstance *log, const char *m, double m_value, const char *rod, double rod_value) {
-    if (m_value + rod_value > 0.0) return true;
-    fmu_log_error(log, "parameters %s = %g and %s = %g are invalid: the pole has no mass, %s + %s must be > 0 "
-                       "(one of the point mass and the rod mass may be zero)", m, m_value, rod, rod_value, m, rod);
-    return false;
-}
+/* the plant as the controller believes it, then the law's own settings */
+static const FmuParameterRule rules[] = {
+    {"m1", VR_m1, FMU_POSITIVE, "the cart mass"},
+    {"m2", VR_m2, FMU_NON_NEGATIVE, "the point mass at the end of pole 1"},
+    {"m3", VR_m3, FMU_NON_NEGATIVE, "the point mass at the end of pole 2"},
+    {"m_rod2", VR_m_rod2, FMU_NON_NEGATIVE, "the rod mass of pole 1"},
+    {"m_rod3", VR_m_rod3, FMU_NON_NEGATIVE, "the rod mass of pole 2"},
+    {"l2", VR_l2, FMU_POSITIVE, "the length of pole 1"},
+    {"l3", VR_l3, FMU_POSITIVE, "the length of pole 2"},
+    {"fp", VR_fp, FMU_NON_NEGATIVE, "the rail friction"},
+    {"fa2", VR_fa2, FMU_NON_NEGATIVE, "the friction of the hinge of pole 1"},
+    {"fa3", VR_fa3, FMU_NON_NEGATIVE, "the friction of the hinge between the poles"},
+    {"g", VR_g, FMU_FINITE, "gravity"},
+    {"u_max", VR_u_max, FMU_POSITIVE, "the force limit"},
+    {"Q_q1", VR_Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_q2", VR_Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_q3", VR_Q_q3, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_qd1", VR_Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_qd2", VR_Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_qd3", VR_Q_qd3, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"R_tau1", VR_R_tau1, FMU_POSITIVE, "the LQR force weight"},
+};
 
 bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
     const double *r = values->real;
-    bool ok = at_least(log, "m1", r[VR_m1], 0.0, true);
-    ok &= at_least(log, "m2", r[VR_m2], 0.0, false);
-    ok &= at_least(log, "m3", r[VR_m3], 0.0, false);
-    ok &= at_least(log, "m_rod2", r[VR_m_rod2], 0.0, false);
-    ok &= at_least(log, "m_rod3", r[VR_m_rod3], 0.0, false);
-    ok &= at_least(log, "l2", r[VR_l2], 0.0, true);
-    ok &= at_least(log, "l3", r[VR_l3], 0.0, true);
-    ok &= at_least(log, "fp", r[VR_fp], 0.0, false);
-    ok &= at_least(log, "fa2", r[VR_fa2], 0.0, false);
-    ok &= at_least(log, "fa3", r[VR_fa3], 0.0, false);
-    if (!isfinite(r[VR_g])) {
-        fmu_log_error(log, "parameter g = %g is invalid: gravity must be finite", r[VR_g]);
-        ok = false;
-    }
-    ok &= at_least(log, "u_max", r[VR_u_max], 0.0, true);
-    ok &= at_least(log, "Q_q1", r[VR_Q_q1], 0.0, false);
-    ok &= at_least(log, "Q_q2", r[VR_Q_q2], 0.0, false);
-    ok &= at_least(log, "Q_q3", r[VR_Q_q3], 0.0, false);
-    ok &= at_least(log, "Q_qd1", r[VR_Q_qd1], 0.0, false);
-    ok &= at_least(log, "Q_qd2", r[VR_Q_qd2], 0.0, false);
-    ok &= at_least(log, "Q_qd3", r[VR_Q_qd3], 0.0, false);
-    ok &= at_least(log, "R_tau1", r[VR_R_tau1], 0.0, true);
-    /* only once the masses are known to be finite and >= 0 */
-    if (ok) {
-        ok &= pole_has_mass(log, "m2", r[VR_m2], "m_rod2", r[VR_m_rod2]);
-        ok &= pole_has_mass(log, "m3", r[VR_m3], "m_rod3", r[VR_m_rod3]);
-    }
+    if (!fmu_check_parameters(rules, sizeof rules / sizeof rules[0], r, log)) return false;
+    /* a pole without mass has no inertia about its hinge: the linearization is singular */
+    bool ok = fmu_check_body_has_mass("pole 1", "m2", r[VR_m2], "m_rod2", r[VR_m_rod2], log);
+    ok &= fmu_check_body_has_mass("pole 2", "m3", r[VR_m3], "m_rod3", r[VR_m_rod3], log);
     if (!ok) return false;
 
     const BalanceSettings s = {

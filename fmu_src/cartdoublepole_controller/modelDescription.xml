@@ -17,6 +17,7 @@
       <File name="fmu_log.c"/>
       <File name="fmu_life_cycle.c"/>
       <File name="fmu_values.c"/>
+      <File name="fmu_parameters.c"/>
       <File name="fmu_update.c"/>
       <File name="fmu_partial_derivatives.c"/>
       <File name="fmu_model_exchange.c"/>

@@ -4,6 +4,7 @@
 
 #include "cartpole_chain.h"
 #include "fmu_model.h"
+#include "fmu_parameters.h"
 #include "model_variables.h"
 
 /* model_derivatives reads the inputs as one vector */
@@ -17,51 +18,27 @@ typedef struct {
 
 const size_t model_workspace_size = sizeof(CartPoleWorkspace);
 
-/* A parameter must be finite and at least (or, if strict, above) its bound. */
-static bool check(FmuInstance *log, const char *name, double value, double bound, bool strict,
-                  const char *meaning) {
-    if (isfinite(value) && (strict ? value > bound : value >= bound)) return true;
-    fmu_log_error(log, "parameter %s = %g is invalid: %s must be finite and %s %g", name, value, meaning,
-                  strict ? ">" : ">=", bound);
-    return false;
-}
+static const FmuParameterRule rules[] = {
+    {"m1", VR_m1, FMU_POSITIVE, "the cart mass"},
+    {"m2", VR_m2, FMU_NON_NEGATIVE, "the tip mass"},
+    {"m_rod", VR_m_rod, FMU_NON_NEGATIVE, "the rod mass"},
+    {"l", VR_l, FMU_POSITIVE, "the rod length"},
+    {"fp", VR_fp, FMU_NON_NEGATIVE, "the rail friction"},
+    {"fa", VR_fa, FMU_NON_NEGATIVE, "the hinge friction"},
+    {"g", VR_g, FMU_FINITE, "gravity"},
+    {"rtol", VR_rtol, FMU_OPEN_UNIT, "the relative tolerance"},
+    /* the initial state (before initialization also the states themselves, see fmu_touch) */
+    {"q1_start", VR_q1_start, FMU_FINITE, "the initial state"},
+    {"q2_start", VR_q2_start, FMU_FINITE, "the initial state"},
+    {"qd1_start", VR_qd1_start, FMU_FINITE, "the initial state"},
+    {"qd2_start", VR_qd2_start, FMU_FINITE, "the initial state"},
+};
 
 bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
     CartPoleWorkspace *w = workspace;
     const double *r = values->real;
-    /* each check runs, so that every invalid parameter is reported */
-    bool ok = check(log, "m1", r[VR_m1], 0.0, true, "the cart mass");
-    ok &= check(log, "m2", r[VR_m2], 0.0, false, "the tip mass");
-    ok &= check(log, "m_rod", r[VR_m_rod], 0.0, false, "the rod mass");
-    ok &= check(log, "l", r[VR_l], 0.0, true, "the rod length");
-    ok &= check(log, "fp", r[VR_fp], 0.0, false, "the rail friction");
-    ok &= check(log, "fa", r[VR_fa], 0.0, false, "the hinge friction");
-    if (!isfinite(r[VR_g])) {
-        fmu_log_error(log, "parameter g = %g is invalid: gravity must be finite", r[VR_g]);
-        ok = false;
-    }
-    if (!(r[VR_rtol] > 0.0 && r[VR_rtol] < 1.0)) {
-        fmu_log_error(log, "parameter rtol = %g is invalid: the relative tolerance must lie in (0, 1)",
-                      r[VR_rtol]);
-        ok = false;
-    }
-    /* the initial state (before initialization also the states themselves, see fmu_touch) */
-    const struct { const char *name; unsigned vr; } starts[] = {
-        {"q1_start", VR_q1_start}, {"q2_start", VR_q2_start}, {"qd1_start", VR_qd1_start}, {"qd2_start", VR_qd2_start}};
-    for (size_t i = 0; i < sizeof starts / sizeof starts[0]; i++) {
-        if (!isfinite(r[starts[i].vr])) {
-            fmu_log_error(log, "parameter %s = %g is invalid: the initial state must be finite", starts[i].name,
-                          r[starts[i].vr]);
-            ok = false;
-        }
-    }
-    /* each mass may be zero, not both: the pendulum needs inertia about the hinge */
-    if (ok && !(r[VR_m2] + r[VR_m_rod] > 0.0)) {
-        fmu_log_error(log, "parameters m2 = %g and m_rod = %g are invalid: the pendulum has no mass, "
-                           "m2 + m_rod must be > 0 (one of the tip mass and the rod mass may be zero)",
-                      r[VR_m2], r[VR_m_rod]);
-        ok = false;
-    }
+    bool ok = fmu_check_parameters(rules, sizeof rules / sizeof rules[0], r, log);
+    ok = ok && fmu_check_body_has_mass("the pendulum", "m2", r[VR_m2], "m_rod", r[VR_m_rod], log);
     /* valid one by one, the masses and length can still overflow the inertia terms:
      * J = (m2 + m_rod/3) l^2 about the hinge, the rod's m_rod l^2 and the total mass */
     const double mp = r[VR_m2] + r[VR_m_rod];

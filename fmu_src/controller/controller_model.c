@@ -5,6 +5,7 @@
 
 #include "control_law.h"
 #include "fmu_model.h"
+#include "fmu_parameters.h"
 #include "model_variables.h"
 
 typedef struct {
@@ -23,51 +24,40 @@ const size_t model_workspace_size = sizeof(ControllerWorkspace);
 
 static double saturate(double x) { return x > INPUT_LIMIT ? INPUT_LIMIT : x < -INPUT_LIMIT ? -INPUT_LIMIT : x; }
 
-static bool at_least(FmuInstance *log, const char *name, double value, double bound, bool strict) {
-    if (isfinite(value) && (strict ? value > bound : value >= bound)) return true;
-    fmu_log_error(log, "parameter %s = %g is invalid: it must be finite and %s %g", name, value,
-                  strict ? ">" : ">=", bound);
-    return false;
-}
+/* the plant as the controller believes it, then the law's own settings */
+static const FmuParameterRule rules[] = {
+    {"m1", VR_m1, FMU_POSITIVE, "the cart mass"},
+    {"m2", VR_m2, FMU_NON_NEGATIVE, "the tip mass"},
+    {"m_rod", VR_m_rod, FMU_NON_NEGATIVE, "the rod mass"},
+    {"l", VR_l, FMU_POSITIVE, "the rod length"},
+    {"fp", VR_fp, FMU_NON_NEGATIVE, "the rail friction"},
+    {"fa", VR_fa, FMU_NON_NEGATIVE, "the hinge friction"},
+    {"g", VR_g, FMU_FINITE, "gravity"},
+    {"u_max", VR_u_max, FMU_POSITIVE, "the force limit"},
+    {"k_energy", VR_k_energy, FMU_NON_NEGATIVE, "the swing-up gain"},
+    {"a_swing", VR_a_swing, FMU_NON_NEGATIVE, "the largest swing-up acceleration"},
+    {"k_cart", VR_k_cart, FMU_NON_NEGATIVE, "the cart spring"},
+    {"d_cart", VR_d_cart, FMU_NON_NEGATIVE, "the cart damper"},
+    {"energy_margin", VR_energy_margin, FMU_NON_NEGATIVE, "the energy margin"},
+    {"kick", VR_kick, FMU_NON_NEGATIVE, "the kick"},
+    {"theta_catch", VR_theta_catch, FMU_POSITIVE, "the catch angle"},
+    {"Q_q1", VR_Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_q2", VR_Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_qd1", VR_Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"Q_qd2", VR_Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"},
+    {"R_tau1", VR_R_tau1, FMU_POSITIVE, "the LQR force weight"},
+};
 
 bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
     const double *r = values->real;
-    bool ok = at_least(log, "m1", r[VR_m1], 0.0, true);
-    ok &= at_least(log, "m2", r[VR_m2], 0.0, false);
-    ok &= at_least(log, "m_rod", r[VR_m_rod], 0.0, false);
-    ok &= at_least(log, "l", r[VR_l], 0.0, true);
-    ok &= at_least(log, "fp", r[VR_fp], 0.0, false);
-    ok &= at_least(log, "fa", r[VR_fa], 0.0, false);
-    if (!isfinite(r[VR_g])) {
-        fmu_log_error(log, "parameter g = %g is invalid: gravity must be finite", r[VR_g]);
-        ok = false;
-    }
-    ok &= at_least(log, "u_max", r[VR_u_max], 0.0, true);
-    ok &= at_least(log, "k_energy", r[VR_k_energy], 0.0, false);
-    ok &= at_least(log, "a_swing", r[VR_a_swing], 0.0, false);
-    ok &= at_least(log, "k_cart", r[VR_k_cart], 0.0, false);
-    ok &= at_least(log, "d_cart", r[VR_d_cart], 0.0, false);
-    ok &= at_least(log, "energy_margin", r[VR_energy_margin], 0.0, false);
-    ok &= at_least(log, "kick", r[VR_kick], 0.0, false);
-    ok &= at_least(log, "theta_catch", r[VR_theta_catch], 0.0, true);
-    ok &= at_least(log, "Q_q1", r[VR_Q_q1], 0.0, false);
-    ok &= at_least(log, "Q_q2", r[VR_Q_q2], 0.0, false);
-    ok &= at_least(log, "Q_qd1", r[VR_Q_qd1], 0.0, false);
-    ok &= at_least(log, "Q_qd2", r[VR_Q_qd2], 0.0, false);
-    ok &= at_least(log, "R_tau1", r[VR_R_tau1], 0.0, true);
+    bool ok = fmu_check_parameters(rules, sizeof rules / sizeof rules[0], r, log);
     if (!(r[VR_theta_release] > r[VR_theta_catch] && r[VR_theta_release] <= PI)) {
         fmu_log_error(log, "parameter theta_release = %g is invalid: it must lie in (theta_catch = %g, pi]",
                       r[VR_theta_release], r[VR_theta_catch]);
         ok = false;
     }
-    /* each mass may be zero, not both: the pendulum needs inertia about the hinge */
-    if (ok && !(r[VR_m2] + r[VR_m_rod] > 0.0)) {
-        fmu_log_error(log, "parameters m2 = %g and m_rod = %g are invalid: the pendulum has no mass, "
-                           "m2 + m_rod must be > 0 (one of the tip mass and the rod mass may be zero)",
-                      r[VR_m2], r[VR_m_rod]);
-        ok = false;
-    }
+    ok = ok && fmu_check_body_has_mass("the pendulum", "m2", r[VR_m2], "m_rod", r[VR_m_rod], log);
     if (!ok) return false;
 
     const ControlSettings s = {
