@@ -32,7 +32,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 import cosim  # noqa: E402  (examples/cosim.py)
-from swingup import _font  # noqa: E402  (the plot's font in the GIFs)
+from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
 
 DEFAULT_SSP = ROOT / "dist" / "CartDoublePoleLoop.ssp"
 SETTLE_ANGLE = 0.01   # rad: both angles within this count as settled
@@ -55,48 +55,39 @@ def fall(plant_fmu: Path, start: dict, parameters: dict, stop_time: float) -> np
                         start_values={**parameters, **start}, output=[*STATE, "E"])
 
 
+def _panels(axes, t: np.ndarray, result: np.ndarray, rows) -> None:
+    """One column of the figure: rows of (series [(name, legend)], y label, title)."""
+    for ax, (series, label, what) in zip(axes, rows):
+        for name, legend in series:
+            ax.plot(t, result[name], label=legend)
+        ax.set_ylabel(label)
+        ax.set_title(what, fontsize=9, loc="left")
+        ax.grid(True, alpha=0.3)
+        if len(series) > 1:
+            ax.legend(fontsize=8)
+
+
 def plot(balance: np.ndarray, falling: np.ndarray, settled: float | None, path: Path, title: str) -> None:
     fig, axes = plt.subplots(3, 2, sharex="col", figsize=(11, 7.5))
-    t = balance["time"]
-    left = [
+    _panels(axes[:, 0], balance["time"], balance, [
         ([("plant.q2", "q2"), ("plant.q3", "q3")], "angle [rad]", "balance: q2 (first pole, 0 = upright), "
                                                                    "q3 (second pole, relative to the first)"),
         ([("plant.q1", "q1")], "q1 [m]", "balance: cart position"),
         ([("plant.tau1", "tau1")], "tau1 [N]", "balance: force on the cart"),
-    ]
-    for ax, (series, label, what) in zip(axes[:, 0], left):
-        for name, legend in series:
-            ax.plot(t, balance[name], label=legend)
-        ax.set_ylabel(label)
-        ax.set_title(what, fontsize=9, loc="left")
-        ax.grid(True, alpha=0.3)
-        if len(series) > 1:
-            ax.legend(fontsize=8)
-        if settled is not None:
+    ])
+    if settled is not None:
+        for ax in axes[:, 0]:
             ax.axvline(settled, color="tab:green", ls="--", lw=1)
     axes[0, 0].axhspan(-SETTLE_ANGLE, SETTLE_ANGLE, color="tab:green", alpha=0.15, lw=0)
     axes[-1, 0].set_xlabel("time [s]" + (f"   (dashed: within {SETTLE_ANGLE} rad from {settled:.2f} s)"
                                          if settled is not None else ""))
-    tf = falling["time"]
-    right = [
+    _panels(axes[:, 1], falling["time"], falling, [
         ([("q2", "q2"), ("q3", "q3")], "angle [rad]", "free fall, no force: the same start (unwrapped)"),
         ([("q1", "q1")], "q1 [m]", "free fall: cart position"),
         ([("E", "E")], "E [J]", "free fall: mechanical energy (friction takes it)"),
-    ]
-    for ax, (series, label, what) in zip(axes[:, 1], right):
-        for name, legend in series:
-            ax.plot(tf, falling[name], label=legend)
-        ax.set_ylabel(label)
-        ax.set_title(what, fontsize=9, loc="left")
-        ax.grid(True, alpha=0.3)
-        if len(series) > 1:
-            ax.legend(fontsize=8)
+    ])
     axes[-1, 1].set_xlabel("time [s]")
-    fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, title, path)
 
 
 # GIF frame colours: palette slots after the background's
@@ -108,54 +99,31 @@ def animate(t, q1, q2, q3, l2: float, l3: float, path: Path, label: str, trace: 
     """The cart and both poles, one frame every 1/fps s, as a GIF `width` pixels wide; with
     trace > 0 the path of the second pole's end over the last `trace` seconds.
 
-    As examples/swingup.py does: matplotlib draws the still parts once (axes in m, rail, grid),
-    Pillow draws the moving parts on copies of that picture in fixed palette colours."""
-    from PIL import Image, ImageDraw
-    frames = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, 1.0 / fps) - 1e-9)
+    As examples/swingup.py does (examples/cart_drawing.py): the still parts drawn once, the moving
+    ones on copies."""
+    from PIL import ImageDraw
+    frames = frame_indices(t, fps)
     elbow = (q1 + l2 * np.sin(q2), l2 * np.cos(q2))
     end = (elbow[0] + l3 * np.sin(q2 + q3), elbow[1] + l3 * np.cos(q2 + q3))
     reach = l2 + l3
     span = max(1.0, float(np.max(np.abs(q1))) + reach + 0.2)
     low = -reach - 0.2 if np.min(end[1]) < 0 else -0.3
-    dpi = 100
     height = width * (reach + 0.3 - low) / (2 * span)
-    fig, ax = plt.subplots(figsize=(width / dpi, max(2.5, height / dpi + 0.8)), dpi=dpi)
-    ax.set_xlim(-span, span)
-    ax.set_ylim(low, reach + 0.3)
-    ax.set_aspect("equal")
-    ax.axhline(0, color="gray", lw=1)
-    ax.grid(True, alpha=0.3)
-    ax.set_xlabel("position along the rail [m]")
-    ax.set_ylabel("height above the hinge [m]")
-    fig.tight_layout()
-    fig.canvas.draw()
-    rgba = np.asarray(fig.canvas.buffer_rgba())
-    size = (rgba.shape[1], rgba.shape[0])
-    to_pixels = ax.transData.transform
-    bbox = ax.get_window_extent()
-    plt.close(fig)
+    stage = Stage((-span, span), (low, reach + 0.3), (width / 100, max(2.5, height / 100 + 0.8)),
+                  "height above the hinge [m]", [CART, ROD, TIP, TEXT, TRACE])
+    cart_i, rod_i, tip_i, text_i, trace_i = stage.slots
 
-    background = Image.fromarray(rgba[..., :3]).quantize(colors=250, dither=Image.Dither.NONE)
-    colours = [CART, ROD, TIP, TEXT, TRACE]
-    background.putpalette(background.getpalette()[:250 * 3] + [c for colour in colours for c in colour])
-    cart_i, rod_i, tip_i, text_i, trace_i = range(250, 250 + len(colours))
-
-    def px(x, y):
-        p = to_pixels(np.column_stack([x, y]))
-        return p[:, 0], size[1] - p[:, 1]   # Pillow counts rows from the top
-
-    scale = (to_pixels([[1.0, 0.0]]) - to_pixels([[0.0, 0.0]]))[0, 0]   # pixels per metre
-    cart = px(q1, np.zeros(len(q1)))
-    elbow_px, end_px = px(*elbow), px(*end)
+    scale = stage.scale
+    cart = stage.px(q1, np.zeros(len(q1)))
+    elbow_px, end_px = stage.px(*elbow), stage.px(*end)
     half_w, half_h, radius = 0.15 * scale, 0.075 * scale, max(4.0, 0.035 * scale)
     rod_w = max(4, round(0.02 * scale))
-    font = _font(max(14, width // 45))
-    corner = (bbox.x0 + 10, size[1] - bbox.y1 + 6)
+    text_font = font(max(14, width // 45))
     history = int(round(trace / (t[1] - t[0]))) if trace > 0 else 0
 
     images = []
     for i in frames:
-        image = background.copy()
+        image = stage.background.copy()
         draw = ImageDraw.Draw(image)
         if history:
             k0 = max(0, i - history)
@@ -166,10 +134,9 @@ def animate(t, q1, q2, q3, l2: float, l3: float, path: Path, label: str, trace: 
         draw.line([(cx, cy), (ex, ey), (tx, ty)], fill=rod_i, width=rod_w, joint="curve")
         for x, y in ((ex, ey), (tx, ty)):
             draw.ellipse([x - radius, y - radius, x + radius, y + radius], fill=tip_i)
-        draw.text(corner, f"t = {t[i]:5.2f} s   {label}", fill=text_i, font=font)
+        draw.text(stage.corner, f"t = {t[i]:5.2f} s   {label}", fill=text_i, font=text_font)
         images.append(image)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+    save_gif(images, path, fps)
     return len(frames)
 
 

@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import cosim  # noqa: E402  (examples/cosim.py)
+from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
 
 
 def plot(result: np.ndarray, caught: float | None, u_max: float, path: Path, title: str) -> None:
@@ -59,87 +60,47 @@ def plot(result: np.ndarray, caught: float | None, u_max: float, path: Path, tit
                          ha="right", va="bottom" if sign > 0 else "top", fontsize=8, color="tab:red")
     axes[2].set_ylim(-1.35 * u_max, 1.35 * u_max)
     axes[-1].set_xlabel("time [s]" + (f"   (dashed: caught upright at {caught:.2f} s)" if caught is not None else ""))
-    fig.suptitle(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, title, path)
 
 
 # GIF frame colours: palette slots after the background's
 CART, ROD, TIP, TEXT, BALANCE = (31, 119, 180), (0, 0, 0), (214, 39, 40), (0, 0, 0), (44, 160, 44)
 
 
-def _font(size: int):
-    """matplotlib's own DejaVu Sans, so the GIF's text matches the plot's, at a legible size."""
-    from PIL import ImageFont
-    return ImageFont.truetype(str(Path(matplotlib.get_data_path()) / "fonts" / "ttf" / "DejaVuSans.ttf"), size)
-
-
 def animate(result: np.ndarray, l: float, path: Path, fps: int = 20, width: int = 800) -> int:
-    """The cart and the pole, one frame every 1/fps s, as a GIF `width` pixels wide.
-
-    matplotlib draws the still parts once (axes in m, the rail, the grid); each frame is that
-    picture with the cart, rod, tip and time drawn on it by Pillow in fixed palette colours, so a
-    frame costs a copy and four shapes instead of a matplotlib render and a colour quantization."""
-    from PIL import Image, ImageDraw
+    """The cart and the pole, one frame every 1/fps s, as a GIF `width` pixels wide
+    (examples/cart_drawing.py: the still parts drawn once, the cart, rod, tip and time on copies)."""
+    from PIL import ImageDraw
     t = result["time"]
-    # the first sample at each frame time (to within 1 ns: the times are sums of steps)
-    frames = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, 1.0 / fps) - 1e-9)
+    frames = frame_indices(t, fps)
     q1, q2, mode = result["plant.q1"], result["plant.q2"], result["controller.mode"]
     span = max(1.0, float(np.max(np.abs(q1))) + l + 0.2)
-    dpi = 100
-    fig, ax = plt.subplots(figsize=(width / dpi, width / dpi / 2), dpi=dpi)
-    ax.set_xlim(-span, span)
-    ax.set_ylim(-l - 0.3, l + 0.3)
-    ax.set_aspect("equal")
-    ax.axhline(0, color="gray", lw=1)
-    ax.grid(True, alpha=0.3)
-    ax.set_xlabel("position along the rail [m]")
-    ax.set_ylabel("height above the pivot [m]")
-    fig.tight_layout()
-    fig.canvas.draw()
-    rgba = np.asarray(fig.canvas.buffer_rgba())
-    size = (rgba.shape[1], rgba.shape[0])
-    to_pixels = ax.transData.transform
-    bbox = ax.get_window_extent()
-    plt.close(fig)
+    stage = Stage((-span, span), (-l - 0.3, l + 0.3), (width / 100, width / 100 / 2), "height above the pivot [m]",
+                  [CART, ROD, TIP, TEXT, BALANCE])
+    cart_i, rod_i, tip_i, text_i, balance_i = stage.slots
 
-    # the background with few enough colours that the moving parts get palette slots of their own
-    background = Image.fromarray(rgba[..., :3]).quantize(colors=250, dither=Image.Dither.NONE)
-    palette = background.getpalette()[:250 * 3]
-    colours = [CART, ROD, TIP, TEXT, BALANCE]
-    palette += [c for colour in colours for c in colour]
-    background.putpalette(palette)
-    cart_i, rod_i, tip_i, text_i, balance_i = range(250, 250 + len(colours))
-
-    def px(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        p = to_pixels(np.column_stack([x, y]))
-        return p[:, 0], size[1] - p[:, 1]   # Pillow counts rows from the top
-
-    scale = (to_pixels([[1.0, 0.0]]) - to_pixels([[0.0, 0.0]]))[0, 0]   # pixels per metre
-    cart_x, cart_y = px(q1[frames], np.zeros(len(frames)))
-    tip_x, tip_y = px(q1[frames] + l * np.sin(q2[frames]), l * np.cos(q2[frames]))
+    scale = stage.scale
+    cart_x, cart_y = stage.px(q1[frames], np.zeros(len(frames)))
+    tip_x, tip_y = stage.px(q1[frames] + l * np.sin(q2[frames]), l * np.cos(q2[frames]))
     half_w, half_h, radius = 0.15 * scale, 0.075 * scale, max(4.0, 0.04 * scale)
     rod_w = max(4, round(0.02 * scale))
-    font = _font(max(14, width // 45))
-    clip = (bbox.x0, size[1] - bbox.y1, bbox.x1, size[1] - bbox.y0)   # the axes, in Pillow's rows
+    text_font = font(max(14, width // 45))
+    x0, y0 = stage.corner
 
     images = []
     for k, i in enumerate(frames):
-        image = background.copy()
+        image = stage.background.copy()
         draw = ImageDraw.Draw(image)
         cx, cy, tx, ty = cart_x[k], cart_y[k], tip_x[k], tip_y[k]
         draw.rectangle([cx - half_w, cy - half_h, cx + half_w, cy + half_h], fill=cart_i)
         draw.line([(cx, cy), (tx, ty)], fill=rod_i, width=rod_w)
         draw.ellipse([tx - radius, ty - radius, tx + radius, ty + radius], fill=tip_i)
         balancing = bool(mode[i])
-        draw.text((clip[0] + 10, clip[1] + 6), f"t = {t[i]:5.2f} s", fill=text_i, font=font)
-        draw.text((clip[0] + 10 + font.getlength("t = 00.00 s   "), clip[1] + 6),
-                  "balance" if balancing else "swing-up", fill=balance_i if balancing else text_i, font=font)
+        draw.text((x0, y0), f"t = {t[i]:5.2f} s", fill=text_i, font=text_font)
+        draw.text((x0 + text_font.getlength("t = 00.00 s   "), y0),
+                  "balance" if balancing else "swing-up", fill=balance_i if balancing else text_i, font=text_font)
         images.append(image)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    images[0].save(path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+    save_gif(images, path, fps)
     return len(frames)
 
 
