@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave
@@ -169,3 +170,42 @@ def make_controller_instance(controller_md, controller_unzipdir):
     instances = _Instances(controller_md, controller_unzipdir)
     yield lambda name="controller", logger=None: instances.make("CS", name, logger)
     instances.free_all()
+
+
+def central_differences(f, z, rows: int) -> np.ndarray:
+    """rows x len(z): the central differences of f at z, each column by its own step
+    h = 1e-6 max(1, |z_j|), divided by the step actually taken."""
+    J = np.zeros((rows, len(z)))
+    for j in range(len(z)):
+        h = 1e-6 * max(1.0, abs(z[j]))
+        zp, zm = z.copy(), z.copy()
+        zp[j] += h
+        zm[j] -= h
+        J[:, j] = (f(zp) - f(zm)) / (zp[j] - zm[j])
+    return J
+
+
+def mjcf_cart(model: str, g: float, m1: float, fp: float, poles) -> str:
+    """MuJoCo XML of a cart on a rail with a chain of poles: z up, the rail along x, every hinge
+    about y (a positive angle tilts toward +x, 0 upright). The cart is a point on the slider (its
+    rotational inertia plays no part); `poles`, base first, are (body, joint, damping, offset,
+    mass, c, I_com): each body `offset` up its parent pole, its combined inertial at height c,
+    I_com about it across the pole and next to nothing about its own axis."""
+    bodies = ""
+    for body, joint, damping, offset, mass, c, I_com in reversed(poles):
+        bodies = f"""
+<body name="{body}" pos="0 0 {offset!r}">
+  <joint name="{joint}" type="hinge" axis="0 1 0" damping="{damping!r}"/>
+  <inertial pos="0 0 {c!r}" mass="{mass!r}" diaginertia="{I_com!r} {I_com!r} {I_com * 1e-6!r}"/>{bodies}
+</body>"""
+    return f"""
+<mujoco model="{model}">
+  <compiler inertiafromgeom="false"/>
+  <option gravity="0 0 {-g!r}"><flag contact="disable"/></option>
+  <worldbody>
+    <body name="cart">
+      <joint name="slider" type="slide" axis="1 0 0" damping="{fp!r}"/>
+      <inertial pos="0 0 0" mass="{m1!r}" diaginertia="1 1 1"/>{bodies}
+    </body>
+  </worldbody>
+</mujoco>"""

@@ -28,6 +28,7 @@ from fmpy import simulate_fmu
 
 import closed_form as cf
 import double_pole_reference as ref
+from conftest import central_differences, mjcf_cart
 from double_pole_support import *  # noqa: F403 (fixtures: make_double_pole, dvr, make_double_pole3, dvr3, ...)
 from double_pole_support import DoublePoleChain, initialize_me, me_derivatives, ptr
 from fmi3_support import to_continuous_time, to_step_mode, set_states, serialize, restore
@@ -244,34 +245,14 @@ def test_default_parameters_and_start_values(make_double_pole, dvr, double_pole_
 # ---- MuJoCo --------------------------------------------------------------------------------------
 
 def mjcf(p: ref.Params, damping: bool) -> str:
-    """The same chain in MuJoCo: z up, the rail along x, both hinges about y (a positive angle tilts
-    toward +x, 0 upright), pole 2's body at the end of pole 1. Explicit inertials: the cart a point
-    on the slider, each pole's combined body at its centre of mass s/a with J - s^2/a across it
-    (next to nothing about its own axis, which plays no part in the plane)."""
-    def pole(a, s, J):
+    """The same chain in MuJoCo (conftest.mjcf_cart), pole 2's body at the end of pole 1: each
+    pole's combined body at its centre of mass s/a with J - s^2/a across it."""
+    def pole(body, joint, damping_, offset, a, s, J):
         c = s / a
-        I_com = J - a * c * c
-        return f'<inertial pos="0 0 {c!r}" mass="{a!r}" diaginertia="{I_com!r} {I_com!r} {I_com * 1e-6!r}"/>'
+        return body, joint, damping_, offset, a, c, J - a * c * c
     fp, fa2, fa3 = (p.fp, p.fa2, p.fa3) if damping else (0.0, 0.0, 0.0)
-    return f"""
-<mujoco model="cartdoublepole">
-  <compiler inertiafromgeom="false"/>
-  <option gravity="0 0 {-p.g!r}"><flag contact="disable"/></option>
-  <worldbody>
-    <body name="cart">
-      <joint name="slider" type="slide" axis="1 0 0" damping="{fp!r}"/>
-      <inertial pos="0 0 0" mass="{p.m1!r}" diaginertia="1 1 1"/>
-      <body name="pole1">
-        <joint name="hinge2" type="hinge" axis="0 1 0" damping="{fa2!r}"/>
-        {pole(p.a2, p.s2, p.J2)}
-        <body name="pole2" pos="0 0 {p.l2!r}">
-          <joint name="hinge3" type="hinge" axis="0 1 0" damping="{fa3!r}"/>
-          {pole(p.a3, p.s3, p.J3)}
-        </body>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>"""
+    return mjcf_cart("cartdoublepole", p.g, p.m1, fp, [pole("pole1", "hinge2", fa2, 0.0, p.a2, p.s2, p.J2),
+                                                       pole("pole2", "hinge3", fa3, p.l2, p.a3, p.s3, p.J3)])
 
 
 @pytest.mark.parametrize("damping", [False, True], ids=["no_damping", "joint_damping"])
@@ -363,14 +344,7 @@ class Evaluator:
         return np.array([self.fmu.getDirectionalDerivative(self.unknown, [k], [1.0]) for k in self.known]).T
 
     def central_differences(self, z) -> np.ndarray:
-        J = np.zeros((len(UNKNOWNS), len(KNOWNS)))
-        for j in range(len(KNOWNS)):
-            h = 1e-6 * max(1.0, abs(z[j]))
-            zp, zm = z.copy(), z.copy()
-            zp[j] += h
-            zm[j] -= h
-            J[:, j] = (self.f(zp) - self.f(zm)) / (zp[j] - zm[j])
-        return J
+        return central_differences(self.f, z, len(UNKNOWNS))
 
 
 def reference_f(p: ref.Params, z) -> np.ndarray:

@@ -41,6 +41,7 @@ from fmpy import simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 import closed_form as cf
+from conftest import central_differences
 
 STATES = ("q1", "q2", "qd1", "qd2")
 INPUTS = ("tau1", "tau2")
@@ -115,14 +116,7 @@ class Evaluator:
                          for k in self.known_vr]).T
 
     def central_differences(self, z) -> np.ndarray:
-        J = np.zeros((len(UNKNOWNS), len(KNOWNS)))
-        for j in range(len(KNOWNS)):
-            h = 1e-6 * max(1.0, abs(z[j]))
-            zp, zm = z.copy(), z.copy()
-            zp[j] += h
-            zm[j] -= h
-            J[:, j] = (self.f(zp) - self.f(zm)) / (zp[j] - zm[j])  # the step actually taken
-        return J
+        return central_differences(self.f, z, len(UNKNOWNS))
 
 
 @pytest.fixture

@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 import closed_form as cf
+from conftest import mjcf_cart
 from fmi3_support import *  # noqa: F403 (fixtures: make3, vr3, ...)
 from fmi3_support import derivatives, set_states, to_continuous_time
 from test_derivatives import check_point, initialize_me
@@ -260,28 +261,11 @@ def test_gymnasium_own_step_is_the_fmu_s_derivatives(make_instance, vr):
 # ---- MuJoCo as the reference ----------------------------------------------------------------
 
 def mjcf(p: cf.Params, damping: bool) -> str:
-    """The same cart and pole in MuJoCo: z up, the rail along x, the hinge about y (positive
-    angle tilts the pole toward +x, q2 = 0 upright). Explicit inertials: the cart a point on
-    the slider (its rotational inertia plays no part), the pole's combined body at its centre
-    of mass (c, I_com about it across the rod, next to nothing about its own axis)."""
+    """The same cart and pole in MuJoCo (conftest.mjcf_cart): the pole's combined body at its
+    centre of mass c, I_com about it across the rod."""
     c = p.s / p.mp
-    I_com = p.J - p.mp * c * c
     fp, fa = (p.fp, p.fa) if damping else (0.0, 0.0)
-    return f"""
-<mujoco model="cartpole">
-  <compiler inertiafromgeom="false"/>
-  <option gravity="0 0 {-p.g!r}"><flag contact="disable"/></option>
-  <worldbody>
-    <body name="cart">
-      <joint name="slider" type="slide" axis="1 0 0" damping="{fp!r}"/>
-      <inertial pos="0 0 0" mass="{p.m1!r}" diaginertia="1 1 1"/>
-      <body name="pole">
-        <joint name="hinge" type="hinge" axis="0 1 0" damping="{fa!r}"/>
-        <inertial pos="0 0 {c!r}" mass="{p.mp!r}" diaginertia="{I_com!r} {I_com!r} {I_com * 1e-6!r}"/>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>"""
+    return mjcf_cart("cartpole", p.g, p.m1, fp, [("pole", "hinge", fa, 0.0, p.mp, c, p.J - p.mp * c * c)])
 
 
 @pytest.mark.parametrize("damping", [False, True], ids=["no_damping", "joint_damping"])
