@@ -1,5 +1,6 @@
-"""The documentation/ folder of an FMU: index.html from a hand-written template
-whose variable table is generated from the model description, and licence notices."""
+"""The documentation/ folder of an FMU: index.html from a hand-written body (the model's
+documentation.html) in the page every FMU shares, its variable table generated from the model
+description, and licence notices."""
 
 from __future__ import annotations
 
@@ -30,9 +31,30 @@ def variable_table(model: codegen.Model, xml_path: Path | None = None) -> str:
     return "\n".join(rows)
 
 
+PAGE = """<!DOCTYPE html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<title>{title}</title>
+<style>
+body {{ font-family: sans-serif; max-width: 60em; margin: 2em auto; line-height: 1.4; }}
+table {{ border-collapse: collapse; }} td, th {{ border: 1px solid #aaa; padding: 0.2em 0.5em; text-align: left; }}
+td:nth-child(-n+5) {{ white-space: nowrap; }}
+code, pre {{ background: #f4f4f4; }}
+</style>
+</head>
+<body>
+{body}</body>
+</html>
+"""
+
+
 def render(template: Path, model: codegen.Model, xml_path: Path | None = None) -> str:
-    return template.read_text().replace("{{VARIABLES}}", variable_table(model, xml_path)).replace(
-        "{{GUID}}", html.escape(model.guid))
+    body = template.read_text()
+    if body.startswith("<!--"):   # the note to the reader of the template, not of the page
+        body = body[body.index("-->") + 4:]
+    body = body.replace("{{VARIABLES}}", variable_table(model, xml_path)).replace("{{GUID}}", html.escape(model.guid))
+    return PAGE.format(title=html.escape(f"{model.identifier} FMU"), body=body)
 
 
 def sundials_license() -> list[tuple[str, bytes]]:
