@@ -107,6 +107,23 @@ def test_non_finite_start_parameter_is_refused(make_instance, vr, name, value):
     assert f"parameter {name} = {shown} is invalid: the initial state must be finite" in log.text(), log.text()
 
 
+@pytest.mark.parametrize("value", [math.nan, math.inf])
+def test_a_non_finite_start_value_never_reaches_the_state(make3, vr3, value):
+    """Found by the FMI 3.0 fuzzer (tests/fuzz/fmi3/regressions/non_finite_start_read_as_state): the
+    state took q1_start = inf before initialization, and after the refused ExitInitializationMode
+    fmi3GetFloat64(q1) handed it out with fmi3OK. The parameter keeps what was set; the state keeps
+    its last finite value."""
+    fmu, log = make3("CS")
+    fmu.setFloat64([vr3["q1"]], [0.25])
+    fmu.setFloat64([vr3["q1_start"]], [value])
+    fmu.enterInitializationMode(startTime=0.0)
+    assert fmu.getFloat64([vr3["q1"]]) == [0.25]
+    with pytest.raises(FMICallException):
+        fmu.exitInitializationMode()
+    assert "parameter q1_start = " in log.text() and "the initial state must be finite" in log.text()
+    assert fmu.getFloat64([vr3["q1"]]) == [0.25]
+
+
 def test_fmi3_the_same(make3, vr3):
     fmu, _ = make3("CS")
     fmu.setFloat64([vr3["q2_start"]], [3.0])

@@ -20,14 +20,16 @@ void fmu_touch(FmuInstance *inst, const FmuVariable *v) {
     const FmuModelInfo *info = inst->info;
     if (v->causality == FMU_PARAMETER) inst->parameters_dirty = true;
     inst->computed = FMU_COMPUTED_NOTHING;
-    /* before initialization a state and its start parameter are one value */
+    /* before initialization a state and its start parameter are one value, except that a
+     * non-finite start value stays in the parameter (ExitInitializationMode refuses it, naming
+     * it): a state is never handed out non-finite */
     if (v->type == FMU_REAL && info->state_start_vr != NULL &&
         (inst->state & (FMU_INSTANTIATED | FMU_INITIALIZATION_MODE))) {
         for (size_t i = 0; i < info->n_states; i++) {
             if (v->vr == info->state_vr[i]) {
                 inst->values.real[info->state_start_vr[i]] = inst->values.real[v->vr];
                 inst->parameters_dirty = true;
-            } else if (v->vr == info->state_start_vr[i]) {
+            } else if (v->vr == info->state_start_vr[i] && isfinite(inst->values.real[v->vr])) {
                 inst->values.real[info->state_vr[i]] = inst->values.real[v->vr];
             }
         }
