@@ -224,7 +224,7 @@ def build_test_library(cc: str, out_dir: Path = BUILD / "test", cflags: list[str
     """The Newton-Euler unit and the cart-pole chain as a plain shared library, for ctypes tests."""
     out = out_dir / "libmechanics.so"
     out.parent.mkdir(parents=True, exist_ok=True)
-    sources = [SRC / "mechanics" / "serial_chain.c",
+    sources = [SRC / "mechanics" / "serial_chain.c", SRC / "mechanics" / "serial_chain_tangent.c",
                SRC / "cartpole" / "cartpole_chain.c", ROOT / "tests" / "c" / "mechanics_shim.c"]
     run([cc, *cflags, "-shared", "-Wl,--no-undefined", f"-I{SRC / 'mechanics'}", f"-I{SRC / 'cartpole'}",
          *map(str, sources), "-o", str(out), "-lm"])

@@ -6,34 +6,15 @@
 
 enum { AXIS_X = 0, AXIS_Y = 1, AXIS_Z = 2 };
 
-/* What sc_add_joint derives for the chain below whenever l != 0 and m_rod = 0: a prismatic
- * joint along y behind a fixed rotation, then an aligned revolute joint about z at the
- * cart's origin, both links point masses, the pole's at its tip. */
-static const ScShape cartpole_shape = {
-    .n = 2,
-    .type = {SC_PRISMATIC, SC_REVOLUTE},
-    .axis = {AXIS_Y, AXIS_Z},
-    .ortho = {{AXIS_Z, AXIS_X}, {AXIS_X, AXIS_Y}},
-    .point_mass = {true, true},
-    .com_at_origin = {true, false},
-    .aligned = {false, true},
-    .at_origin = {false, true},
-    .still = {true, true},
-};
+/* The cart-pole's joints, base to tip: the one place where their structure is written.
+ * The cart slides along y1, behind the fixed rotation 0R1; the pole turns about z2 = z1 at
+ * the cart's origin, its centre of mass on the rod. The pole has rotational inertia only
+ * with a rod of some mass: the two shapes the recursion is compiled for. */
+#define CART_JOINT SC_JOINT_SHAPE(SC_PRISMATIC, AXIS_Y, .rotated = true)
+#define POLE_JOINT(HAS_INERTIA) SC_JOINT_SHAPE(SC_REVOLUTE, AXIS_Z, .com_offset = true, .inertia = (HAS_INERTIA))
 
-/* The same with a rod that has mass (m_rod > 0): the pole has rotational inertia about
- * its centre of mass, which is no longer at the tip. */
-static const ScShape cartpole_rod_shape = {
-    .n = 2,
-    .type = {SC_PRISMATIC, SC_REVOLUTE},
-    .axis = {AXIS_Y, AXIS_Z},
-    .ortho = {{AXIS_Z, AXIS_X}, {AXIS_X, AXIS_Y}},
-    .point_mass = {true, false},
-    .com_at_origin = {true, false},
-    .aligned = {false, true},
-    .at_origin = {false, true},
-    .still = {true, true},
-};
+static const ScShape cartpole_shape = {2, {CART_JOINT, POLE_JOINT(false)}};
+static const ScShape cartpole_rod_shape = {2, {CART_JOINT, POLE_JOINT(true)}};
 
 SC_DEFINE_ALGORITHMS(cartpole, cartpole_shape);
 SC_DEFINE_ALGORITHMS(cartpole_rod, cartpole_rod_shape);
@@ -55,10 +36,14 @@ const ScAlgorithms *cartpole_build_chain(const CartPoleParameters *p, SerialChai
     const double I_com = p->m_rod * p->l * p->l * (1.0 / 12.0 + 0.25 * p->m2 / mp);
     const double inertia[3][3] = {{0.0, 0.0, 0.0}, {0.0, I_com, 0.0}, {0.0, 0.0, I_com}};
 
+    /* the joints of the list, with their numbers; sc_add_joint reads the shape off the numbers */
+    const ScJointShape *cart = &cartpole_shape.joint[0], *pole = &cartpole_shape.joint[1];
     sc_init(chain, gravity);
-    sc_add_joint(chain, SC_PRISMATIC, AXIS_Y, &R01[0][0], NULL, p->m1, NULL, NULL, p->fp);
-    sc_add_joint(chain, SC_REVOLUTE, AXIS_Z, NULL, NULL, mp, com, &inertia[0][0], p->fa);
+    sc_add_joint(chain, cart->type, cart->axis, &R01[0][0], NULL, p->m1, NULL, NULL, p->fp);
+    sc_add_joint(chain, pole->type, pole->axis, NULL, NULL, mp, com, &inertia[0][0], p->fa);
     if (sc_same_shape(&chain->shape, &cartpole_shape)) return &cartpole_algorithms;
     if (sc_same_shape(&chain->shape, &cartpole_rod_shape)) return &cartpole_rod_algorithms;
+    /* only for parameters the FMU refuses (l = 0 puts the pole's mass on the hinge): every
+     * valid set has one of the two shapes (tests/test_mechanics.py, tests/test_rod.py) */
     return &sc_any_shape;
 }

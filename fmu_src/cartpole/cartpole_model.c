@@ -158,14 +158,14 @@ bool model_directional_derivative(void *workspace, const FmuValues *values, cons
     (void)log;
 
     /* w->data holds kinematics and the factor of M at the current values (model_calculate) */
-    sc_forward_dynamics_tangent(&w->chain, &w->data, qd, qdd, dq, dqd, dtau, dqdd);
+    w->algorithms->forward_dynamics_tangent(&w->chain, &w->data, qd, qdd, dq, dqd, dtau, dqdd);
     tangent[VR_der_q1] = dqd[0];
     tangent[VR_der_q2] = dqd[1];
     tangent[VR_der_qd1] = dqdd[0];
     tangent[VR_der_qd2] = dqdd[1];
     if (!outputs) return true;
-    sc_point_position_tangent(&w->chain, &w->data, 1, tip_in_pole, dq, tip, dtip);
-    tangent[VR_E] = sc_energy_tangent(&w->chain, &w->data, qd, dq, dqd);
+    w->algorithms->point_position_tangent(&w->chain, &w->data, 1, tip_in_pole, dq, tip, dtip);
+    tangent[VR_E] = w->algorithms->energy_tangent(&w->chain, &w->data, qd, dq, dqd);
     tangent[VR_tip_x] = dtip[2];
     tangent[VR_tip_y] = dtip[0];
     return true;

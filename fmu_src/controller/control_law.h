@@ -4,7 +4,8 @@
  * (Astrom-Furuta: pivot acceleration k*(E - E_target)*sign(qd2*cos q2), saturated),
  * with a spring-damper on the cart position so that the cart stays on a finite
  * track, and a kick when the pendulum rests exactly hanging down. The desired pivot
- * acceleration becomes a cart force through the model's own inverse dynamics.
+ * acceleration becomes a cart force through the closed-form inverse dynamics of the
+ * controller's plant model (docs/model.md), with tau2 = 0.
  * Near upright an LQR state feedback, designed on the linearization, takes over;
  * hysteresis between the catch and release angles keeps the modes from chattering.
  * The force never exceeds u_max in magnitude. */

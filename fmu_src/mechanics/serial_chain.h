@@ -20,20 +20,26 @@
 
 typedef enum { SC_PRISMATIC = 0, SC_REVOLUTE = 1 } ScJointType;
 
-/* What the algorithms branch on: the joint types and axes and which terms vanish.
- * sc_add_joint derives it from the joint data, so two chains with equal shapes run the
- * same operations; a constant shape lets the compiler drop every branch on it (see
- * serial_chain_recursion.h). */
+/* What the algorithms branch on, joint by joint: the joint's type and axis and which of its
+ * link's fixed data are there at all (a flag that is false means that datum is exactly zero,
+ * or the identity, so its terms vanish). sc_add_joint derives it from the numbers; a model
+ * whose shape is fixed writes it as a constant (SC_JOINT_SHAPE) and gets code compiled for
+ * it, in which every branch on it folds away (SC_DEFINE_ALGORITHMS, serial_chain_recursion.h). */
+typedef struct {
+    ScJointType type;
+    int axis;                                /* 0, 1, 2: x, y, z of the link frame */
+    bool rotated;                            /* a fixed rotation R0 other than the identity */
+    bool offset;                             /* a fixed offset p0 other than zero */
+    bool com_offset;                         /* the centre of mass is off the link origin */
+    bool inertia;                            /* rotational inertia about the com: not a point mass */
+} ScJointShape;
+
+/* A joint's shape as a constant initializer: SC_JOINT_SHAPE(SC_REVOLUTE, 2, .com_offset = true). */
+#define SC_JOINT_SHAPE(TYPE, AXIS, ...) {.type = (TYPE), .axis = (AXIS), __VA_ARGS__}
+
 typedef struct {
     int n;                                   /* number of joints = number of links */
-    ScJointType type[SC_MAX_JOINTS];
-    int axis[SC_MAX_JOINTS];                 /* 0, 1, 2: x, y, z of the link frame */
-    int ortho[SC_MAX_JOINTS][2];             /* the other two axes, (axis + 1) % 3 and (axis + 2) % 3 */
-    bool point_mass[SC_MAX_JOINTS];          /* inertia is zero: skip the rotational terms */
-    bool com_at_origin[SC_MAX_JOINTS];       /* com is zero: the link's force acts at its origin */
-    bool aligned[SC_MAX_JOINTS];             /* revolute with R0 = 1: R = Rot(axis, q) */
-    bool at_origin[SC_MAX_JOINTS];           /* revolute with p0 = 0: p = 0, the parent's origin */
-    bool still[SC_MAX_JOINTS];               /* joints 0 .. i-1 are prismatic: the parent does not turn */
+    ScJointShape joint[SC_MAX_JOINTS];
 } ScShape;
 
 typedef struct {
@@ -46,22 +52,23 @@ typedef struct {
     double damping[SC_MAX_JOINTS];           /* viscous friction coefficient of each joint */
     double gravity[3];                       /* gravitational acceleration, base frame */
     double base_acc[3];                      /* -gravity: the base's acceleration in Newton-Euler */
-    double unit_f[SC_MAX_JOINTS][3];         /* force and moment on link i at rest for qdd_i = 1 */
-    double unit_nm[SC_MAX_JOINTS][3];        /* (no gravity): where column i of M starts */
 } SerialChain;
+
+/* The per-link quantities of one Newton-Euler pass, each in its own link's frame. */
+typedef struct {
+    double w[SC_MAX_JOINTS][3];              /* angular velocity */
+    double dw[SC_MAX_JOINTS][3];             /* angular acceleration */
+    double a[SC_MAX_JOINTS][3];              /* linear acceleration of the link origin */
+    double f[SC_MAX_JOINTS][3];              /* force exerted on link i by its parent */
+    double nm[SC_MAX_JOINTS][3];             /* moment exerted on link i by its parent, about its origin */
+} ScLinks;
 
 typedef struct {
     /* kinematics at the current q, written by sc_kinematics */
     double R[SC_MAX_JOINTS][3][3];           /* parent frame <- link frame */
     double cq[SC_MAX_JOINTS], sq[SC_MAX_JOINTS]; /* cos q, sin q of the revolute joints */
     double p[SC_MAX_JOINTS][3];              /* link origin in the parent frame */
-    /* per-link quantities of the last Newton-Euler pass */
-    double w[SC_MAX_JOINTS][3];              /* angular velocity */
-    double dw[SC_MAX_JOINTS][3];             /* angular acceleration */
-    double a[SC_MAX_JOINTS][3];              /* linear acceleration of the link origin */
-    double f[SC_MAX_JOINTS][3];              /* force exerted on link i by its parent */
-    double nm[SC_MAX_JOINTS][3];             /* moment exerted on link i by its parent, at its origin */
-                                             /* (link 0: its own share only; its joint needs no more) */
+    ScLinks links;                           /* of the last sc_inverse_dynamics or sc_bias */
     /* results of sc_forward_dynamics */
     double M[SC_MAX_JOINTS][SC_MAX_JOINTS];  /* joint-space inertia matrix (lower triangle filled, mirrored) */
     double bias[SC_MAX_JOINTS];              /* C(q, qd) + damping*qd: ID with qdd = 0 */
@@ -80,16 +87,30 @@ int sc_add_joint(SerialChain *chain, ScJointType type, int axis, const double *R
 
 /* The algorithms whose work depends on the chain's shape, as one set: sc_any_shape serves
  * every chain; a set compiled for one constant shape (SC_DEFINE_ALGORITHMS, in
- * serial_chain_recursion.h) gives the same numbers without the branches on the shape. */
+ * serial_chain_recursion.h) gives the same numbers without the branches on the shape.
+ * Each member is the sc_ function of the same name (declared below, with its contract). */
 typedef struct {
+    void (*inverse_dynamics)(const SerialChain *chain, SerialChainData *data, const double *q, const double *qd,
+                             const double *qdd, double *tau);
     bool (*forward_dynamics)(const SerialChain *chain, SerialChainData *data, const double *q, const double *qd,
                              const double *tau, double *qdd);
     void (*point_position)(const SerialChain *chain, const SerialChainData *data, int link, const double point[3],
                            double out[3]);
     double (*energy)(const SerialChain *chain, const SerialChainData *data, const double *qd);
+    /* their directional derivatives */
+    void (*inverse_dynamics_tangent)(const SerialChain *chain, const SerialChainData *data, const double *qd,
+                                     const double *qdd, const double *dq, const double *dqd, const double *dqdd,
+                                     bool with_gravity, double *tau, double *dtau);
+    void (*forward_dynamics_tangent)(const SerialChain *chain, const SerialChainData *data, const double *qd,
+                                     const double *qdd, const double *dq, const double *dqd, const double *dtau,
+                                     double *dqdd);
+    void (*point_position_tangent)(const SerialChain *chain, const SerialChainData *data, int link,
+                                   const double point[3], const double *dq, double out[3], double tout[3]);
+    double (*energy_tangent)(const SerialChain *chain, const SerialChainData *data, const double *qd,
+                             const double *dq, const double *dqd);
 } ScAlgorithms;
 
-/* sc_forward_dynamics, sc_point_position, sc_energy */
+/* the sc_ functions below: every shape */
 extern const ScAlgorithms sc_any_shape;
 
 /* Whether two chains have the same shape (see ScShape). */
@@ -98,16 +119,17 @@ bool sc_same_shape(const ScShape *a, const ScShape *b);
 /* Joint transforms at configuration q into data->R, data->p. */
 void sc_kinematics(const SerialChain *chain, SerialChainData *data, const double *q);
 
-/* Inverse dynamics: tau = M(q) qdd + C(q, qd) + damping*qd, gravity included. */
+/* Inverse dynamics: tau = M(q) qdd + C(q, qd) + damping*qd, gravity included; the joint
+ * transforms at q into data->R, data->p, the per-link quantities into data->links. */
 void sc_inverse_dynamics(const SerialChain *chain, SerialChainData *data, const double *q,
                          const double *qd, const double *qdd, double *tau);
 
-/* Joint-space inertia matrix M(q) into data->M, column by column from Newton-Euler
- * passes with a unit acceleration, no velocity and no gravity. Needs sc_kinematics. */
+/* Joint-space inertia matrix M(q) into data->M, column j being ID(q, 0, e_j) without
+ * gravity and damping. Needs sc_kinematics. */
 void sc_mass_matrix(const SerialChain *chain, SerialChainData *data);
 
-/* Bias vector C(q, qd) + damping*qd into data->bias (one pass with qdd = 0).
- * Needs sc_kinematics. */
+/* Bias vector C(q, qd) + damping*qd = ID(q, qd, 0) into data->bias, the pass's per-link
+ * quantities into data->links. Needs sc_kinematics. */
 void sc_bias(const SerialChain *chain, SerialChainData *data, const double *qd);
 
 /* Forward dynamics qdd = M^-1 (tau - bias). Returns false (and leaves qdd untouched)
@@ -127,7 +149,7 @@ void sc_point_position(const SerialChain *chain, const SerialChainData *data, in
 /* ---- derivatives (serial_chain_tangent.c); all need sc_kinematics at q ---- */
 
 /* Inverse dynamics and its directional derivative along (dq, dqd, dqdd):
- * tau = ID(q, qd, qdd), dtau = dID. Without gravity when with_gravity is false. */
+ * tau = ID(q, qd, qdd), dtau = dID, damping included. Without gravity when with_gravity is false. */
 void sc_inverse_dynamics_tangent(const SerialChain *chain, const SerialChainData *data, const double *qd,
                                  const double *qdd, const double *dq, const double *dqd, const double *dqdd,
                                  bool with_gravity, double *tau, double *dtau);
