@@ -53,8 +53,9 @@ SC_INLINE int ne_joints(const ScShape *S) {
 SC_INLINE bool ne_revolute(const ScShape *S, int i) { return S->joint[i].type == SC_REVOLUTE; }
 
 /* the axes orthogonal to joint i's: (axis, u, v) is a right-handed cyclic order */
-SC_INLINE int ne_u(const ScShape *S, int i) { return (S->joint[i].axis + 1) % 3; }
-SC_INLINE int ne_v(const ScShape *S, int i) { return (S->joint[i].axis + 2) % 3; }
+static const int ne_next_axis[3] = {1, 2, 0};
+SC_INLINE int ne_u(const ScShape *S, int i) { return ne_next_axis[S->joint[i].axis]; }
+SC_INLINE int ne_v(const ScShape *S, int i) { return ne_next_axis[ne_next_axis[S->joint[i].axis]]; }
 
 /* the link's origin is its parent's: a revolute joint without a fixed offset (p = 0) */
 SC_INLINE bool ne_at_parent_origin(const ScShape *S, int i) {
