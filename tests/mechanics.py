@@ -47,6 +47,11 @@ class Mechanics:
         lib.shim_cartpole_has_compiled_shape.restype = ctypes.c_int
         lib.shim_chain_dynamics.argtypes = [ctypes.c_int, _ip, _ip] + [_dp] * 14
         lib.shim_chain_dynamics.restype = ctypes.c_int
+        lib.shim_chain_shape.argtypes = [ctypes.c_int, _ip, _ip] + [_dp] * 7 + [_ip]
+        lib.shim_chain_shape.restype = ctypes.c_int
+        lib.shim_chain_tangents.argtypes = ([ctypes.c_int, _ip, _ip] + [_dp] * 8 + [ctypes.c_int] + [_dp] * 8
+                                            + [ctypes.c_int, _dp, _dp])
+        lib.shim_chain_tangents.restype = ctypes.c_int
         self.lib = lib
 
     @staticmethod
@@ -104,3 +109,44 @@ class Mechanics:
         if not ok:
             raise ValueError("bad chain or mass matrix not positive definite")
         return ChainResult(tau, M.reshape(n, n), b, qdd_out)
+
+
+    @staticmethod
+    def _chain_arrays(chain: dict | None) -> list:
+        if chain is None:   # the cart-pole of `params`, built by cartpole_build_chain
+            z = np.zeros(9)
+            return [0, np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.int32), z, z, z, z, z, z, z]
+        n = len(chain["type"])
+        return [n, np.ascontiguousarray(chain["type"], dtype=np.int32),
+                np.ascontiguousarray(chain["axis"], dtype=np.int32),
+                _f64(chain["R0"], 9 * n), _f64(chain["p0"], 3 * n), _f64(chain["mass"], n),
+                _f64(chain["com"], 3 * n), _f64(chain["inertia"], 9 * n), _f64(chain["damping"], n),
+                _f64(chain["gravity"], 3)]
+
+    def chain_shape(self, chain: dict) -> list[dict]:
+        """The shape sc_add_joint derives for a general chain, joint by joint."""
+        n = len(chain["type"])
+        shape = np.zeros(6 * n, dtype=np.int32)
+        if not self.lib.shim_chain_shape(*self._chain_arrays(chain), shape):
+            raise ValueError("bad chain")
+        keys = ("revolute", "axis", "rotated", "offset", "com_offset", "inertia")
+        return [{k: int(shape[6 * i + j]) for j, k in enumerate(keys)} for i in range(n)]
+
+    def chain_tangents(self, chain: dict | None, q, qd, qdd, tau, dq, dqd, dqdd, dtau, link: int, point,
+                       compiled: bool = False, params=None) -> dict:
+        """The algorithms' values and directional derivatives (tests/c/mechanics_shim.c,
+        shim_chain_tangents) by sc_any_shape or, compiled, by the set compiled for the chain's
+        shape; chain None is the cart-pole of params."""
+        n = len(q)
+        out = np.zeros(6 * n + 8)
+        p = self._params(params) if params is not None else np.zeros(7)
+        got = self.lib.shim_chain_tangents(*self._chain_arrays(chain), p, int(compiled), _f64(q, n), _f64(qd, n),
+                                           _f64(qdd, n), _f64(tau, n), _f64(dq, n), _f64(dqd, n), _f64(dqdd, n),
+                                           _f64(dtau, n), link, _f64(point, 3), out)
+        if got != n:
+            raise ValueError("bad chain, no compiled set for its shape, M not positive definite, "
+                             "or a tangent's primal that is not the plain value")
+        names = ("tau", "dtau", "tau_no_gravity", "dtau_no_gravity", "qdd", "dqdd")
+        r = {name: out[k * n:(k + 1) * n] for k, name in enumerate(names)}
+        r.update(E=out[6 * n], dE=out[6 * n + 1], position=out[6 * n + 2:6 * n + 5], dposition=out[6 * n + 5:])
+        return r

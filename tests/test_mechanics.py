@@ -368,3 +368,134 @@ def test_bead_on_rotating_rod_closed_form(mech):
         assert_close(r.M, [[M11, 0], [0, m2]], [[M11, np.sqrt(M11 * m2)], [np.sqrt(M11 * m2), m2]], "bead M")
         assert_close(r.qdd, [thdd, sdd], fd_scale(r.M, np.array([scale1, scale2]), np.array([thdd, sdd])),
                      "bead FD(ID)")
+
+
+# ---------------------------------------------------------------------------
+# the shape, and the tangents (shim_chain_shape, shim_chain_tangents)
+# ---------------------------------------------------------------------------
+
+# (revolute, axis, rotated, offset, com_offset, inertia) per joint, as tests/c/mechanics_shim.c
+# compiles them (SC_DEFINE_ALGORITHMS): two poles in series on a cart, with point masses or rods,
+# and a chain with every fixed datum there
+COMPILED_SHAPES = {
+    "double_pole": [(0, 1, 1, 0, 0, 0), (1, 2, 0, 0, 1, 0), (1, 2, 0, 1, 1, 0)],
+    "double_pole_rods": [(0, 1, 1, 0, 0, 0), (1, 2, 0, 0, 1, 1), (1, 2, 0, 1, 1, 1)],
+    "everything": [(1, 0, 1, 1, 1, 1), (0, 1, 1, 1, 1, 1), (1, 2, 1, 1, 1, 1)],
+}
+
+
+def chain_of_shape(rng, shape) -> dict:
+    """A random chain whose fixed data are zero (or the identity) where the shape says so."""
+    chain = random_chain(rng, len(shape))
+    for i, (revolute, axis, rotated, offset, com_offset, inertia) in enumerate(shape):
+        chain["type"][i], chain["axis"][i] = revolute, axis
+        chain["R0"][i] = chain["R0"][i] if rotated else np.eye(3)
+        chain["p0"][i] = chain["p0"][i] if offset else np.zeros(3)
+        chain["com"][i] = chain["com"][i] if com_offset else np.zeros(3)
+        chain["inertia"][i] = chain["inertia"][i] if inertia else np.zeros((3, 3))
+    return chain
+
+
+def tangent_cases(seed: int, count: int):
+    """(name, chain or None, params, state and direction): the cart-pole's two shapes (chain
+    None: built by cartpole_build_chain), the three compiled three-joint shapes, and general
+    chains of any shape."""
+    rng = np.random.default_rng(seed)
+    for k in range(count):
+        p = random_params(rng)
+        if k % 2:
+            p = cf.Params(p.m1, p.m2, p.l, p.g, p.fp, p.fa, m_rod=rng.uniform(0.01, 2))
+        for name, chain in [("cartpole", None), *((s, chain_of_shape(rng, COMPILED_SHAPES[s])) for s in COMPILED_SHAPES),
+                            ("any", random_chain(rng, 3 + k % 3))]:
+            n = 2 if chain is None else len(chain["type"])
+            q = rng.uniform(-4, 4, n)
+            x = [q, *rng.uniform(-5, 5, (3, n)), *rng.uniform(-1, 1, (4, n))]   # q qd qdd tau, dq dqd dqdd dtau
+            link = int(rng.integers(0, n))
+            yield name, chain, p, x, link, rng.normal(size=3)
+
+
+TANGENT_OF = {"tau": "dtau", "tau_no_gravity": "dtau_no_gravity", "qdd": "dqdd", "E": "dE",
+              "position": "dposition"}
+
+
+def test_shape_is_read_off_the_numbers(mech):
+    """sc_add_joint's shape: a datum counts as there when any number of it is not zero
+    (-0.0 is zero; the identity is no rotation)."""
+    rng = np.random.default_rng(31)
+    chain = chain_of_shape(rng, COMPILED_SHAPES["double_pole"])
+    chain["R0"][1] = -0.0 * np.ones((3, 3)) + np.eye(3)
+    chain["com"][0] = np.array([0.0, -0.0, 0.0])
+    assert [tuple(j.values()) for j in mech.chain_shape(chain)] == COMPILED_SHAPES["double_pole"]
+    chain["p0"][1] = np.array([0.0, 0.0, 1e-300])          # one tiny number is an offset
+    chain["inertia"][2] = np.diag([0.0, 0.0, 5e-324])      # and a rotational inertia
+    shape = mech.chain_shape(chain)
+    assert shape[1]["offset"] == 1 and shape[2]["inertia"] == 1
+    chain["R0"][0] = np.eye(3)                              # the cart's rail, no longer rotated
+    assert mech.chain_shape(chain)[0]["rotated"] == 0
+
+
+def test_tangents_match_central_differences(mech):
+    """Every tangent twin, through sc_any_shape and through code compiled for the shape, against
+    central differences of the plain algorithms along the same direction (step h = 1e-6:
+    truncation ~h^2, rounding ~eps |f| / h ~ 2e-10 |f|; a wrong or missing term is O(1))."""
+    h, worst, n = 1e-6, 0.0, 0
+    for name, chain, p, x, link, point in tangent_cases(seed=32, count=40):
+        q, qd, qdd, tau, dq, dqd, dqdd, dtau = x
+        for compiled in ([False] if name == "any" else [False, True]):
+            r = mech.chain_tangents(chain, *x, link, point, compiled, p)
+            plus = mech.chain_tangents(chain, q + h * dq, qd + h * dqd, qdd + h * dqdd, tau + h * dtau, *x[4:], link,
+                                       point, compiled, p)
+            minus = mech.chain_tangents(chain, q - h * dq, qd - h * dqd, qdd - h * dqdd, tau - h * dtau, *x[4:], link,
+                                        point, compiled, p)
+            for value, tangent in TANGENT_OF.items():
+                fd = (np.asarray(plus[value]) - np.asarray(minus[value])) / (2 * h)
+                scale = 1.0 + np.abs(r[value]) + np.abs(r[tangent])
+                err = np.max(np.abs(r[tangent] - fd) / scale)
+                assert err < 1e-6, f"{name}, compiled={compiled}: d{value} = {r[tangent]}, differences {fd}"
+                worst = max(worst, err)
+            n += 1
+    assert n == 40 * 9 and worst < 1e-6
+
+
+def test_compiled_tangents_are_the_general_code_s_bit_for_bit(mech):
+    """The tangent twins compiled for a constant shape (the cart-pole's two, and three
+    three-joint shapes) run the general code's operations: the same bits. The shim also
+    checks that each tangent's primal value is the plain algorithm's, bit for bit."""
+    n = 0
+    for name, chain, p, x, link, point in tangent_cases(seed=33, count=60):
+        if name == "any":
+            continue
+        fast = mech.chain_tangents(chain, *x, link, point, True, p)
+        general = mech.chain_tangents(chain, *x, link, point, False, p)
+        for key in fast:
+            assert np.asarray(fast[key]).tobytes() == np.asarray(general[key]).tobytes(), f"{name}: {key}"
+        n += 1
+    assert n == 60 * 4
+
+
+def test_the_compiled_three_joint_shapes_are_those_of_their_chains(mech):
+    """chain_of_shape builds what the shim's compiled shapes declare (else chain_tangents with
+    compiled=True refuses), and a chain of another shape finds no compiled set."""
+    rng = np.random.default_rng(34)
+    for name, shape in COMPILED_SHAPES.items():
+        chain = chain_of_shape(rng, shape)
+        assert [tuple(j.values()) for j in mech.chain_shape(chain)] == shape, name
+        mech.chain_tangents(chain, *rng.uniform(-1, 1, (8, 3)), 2, np.ones(3), compiled=True)
+    other = chain_of_shape(rng, COMPILED_SHAPES["double_pole"])
+    other["p0"][1] = np.array([0.1, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        mech.chain_tangents(other, *rng.uniform(-1, 1, (8, 3)), 2, np.ones(3), compiled=True)
+
+
+def test_edge_parameters_still_run_a_compiled_shape(mech):
+    """The cart-pole's shape comes from its one joint list; the numbers only decide whether the
+    pole has rotational inertia. Valid parameters at the edges of their ranges must land on one
+    of the two compiled shapes, never on the general code."""
+    for m_rod, expected in [(0.0, "point_mass"), (-0.0, "point_mass"), (5e-324, "point_mass"),
+                            (1e-300, "rod"), (2.0, "rod"), (1e100, "rod")]:
+        for m2, l in [(0.5, 0.5), (0.0 if m_rod > 1e-300 else 0.5, 1.0), (1e-100, 1e-100), (3.0, 1e100)]:
+            p = cf.Params(1.0, m2, l, 9.81, 0.1, 0.01, m_rod=m_rod)
+            got = mech.cartpole_compiled_shape(p)
+            assert got is not None, f"m_rod={m_rod}, m2={m2}, l={l}"
+            if l == 0.5:
+                assert got == expected, f"m_rod={m_rod}"

@@ -33,10 +33,13 @@
  * where their count is a constant: that is what lets a constant S fold */
 #if defined(__GNUC__)
 #define SC_INLINE static inline __attribute__((always_inline))
-#define SC_UNROLL _Pragma("GCC unroll 8")
 #else
 #define SC_INLINE static inline
-#define SC_UNROLL
+#endif
+#if defined(__GNUC__) && !defined(__clang__)
+#define SC_UNROLL _Pragma("GCC unroll 8")   /* GCC's size limits would keep the loops of the rod's shape */
+#else
+#define SC_UNROLL                           /* clang unrolls them unasked, and warns where it cannot */
 #endif
 
 /* ---- the shape of joint i ---- */
