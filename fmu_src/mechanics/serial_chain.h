@@ -68,7 +68,7 @@ typedef struct {
     double R[SC_MAX_JOINTS][3][3];           /* parent frame <- link frame */
     double cq[SC_MAX_JOINTS], sq[SC_MAX_JOINTS]; /* cos q, sin q of the revolute joints */
     double p[SC_MAX_JOINTS][3];              /* link origin in the parent frame */
-    ScLinks links;                           /* of the last sc_inverse_dynamics or sc_bias */
+    ScLinks links;                           /* of the last inverse dynamics or bias (also forward dynamics's) */
     /* results of sc_forward_dynamics */
     double M[SC_MAX_JOINTS][SC_MAX_JOINTS];  /* joint-space inertia matrix (lower triangle filled, mirrored) */
     double bias[SC_MAX_JOINTS];              /* C(q, qd) + damping*qd: ID with qdd = 0 */

@@ -17,7 +17,14 @@
  *
  * Speed comes from the shape: a unit joint axis picks one component, a point mass has
  * no rotational terms, a centre of mass or a joint at the link origin drops its cross
- * products, and a revolute joint without a fixed rotation turns only two components. */
+ * products, and a revolute joint without a fixed rotation turns only two components.
+ *
+ * In order: the joint transforms, turning vectors between frames, the forward step (a
+ * link's motion from its parent's), the link's force and moment, the backward step (its
+ * load handed on to the parent) and projection, all of it put together in ne_recursion
+ * (inverse dynamics, and its tangent); then the mass matrix, the recursion at rest with one
+ * unit joint acceleration at a time (ne_mass_matrix, apart from the bias pass), and the
+ * algorithms built on them. */
 #ifndef SERIAL_CHAIN_RECURSION_H
 #define SERIAL_CHAIN_RECURSION_H
 
