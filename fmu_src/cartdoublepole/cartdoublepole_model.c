@@ -151,15 +151,15 @@ bool model_directional_derivative(void *workspace, const FmuValues *values, cons
     (void)log;
 
     /* w->data holds the kinematics and the factor of M at the current values (model_calculate) */
-    sc_forward_dynamics_tangent(&w->chain, &w->data, qd, qdd, dq, dqd, dtau, dqdd);
+    w->algorithms->forward_dynamics_tangent(&w->chain, &w->data, qd, qdd, dq, dqd, dtau, dqdd);
     for (int i = 0; i < N_JOINTS; i++) {
         tangent[VR_der_q1 + i] = dqd[i];
         tangent[VR_der_qd1 + i] = dqdd[i];
     }
     if (!outputs) return true;
-    sc_point_position_tangent(&w->chain, &w->data, CARTDOUBLEPOLE_POLE1, end2, dq, tip, dtip2);
-    sc_point_position_tangent(&w->chain, &w->data, CARTDOUBLEPOLE_POLE2, end3, dq, tip, dtip3);
-    tangent[VR_E] = sc_energy_tangent(&w->chain, &w->data, qd, dq, dqd);
+    w->algorithms->point_position_tangent(&w->chain, &w->data, CARTDOUBLEPOLE_POLE1, end2, dq, tip, dtip2);
+    w->algorithms->point_position_tangent(&w->chain, &w->data, CARTDOUBLEPOLE_POLE2, end3, dq, tip, dtip3);
+    tangent[VR_E] = w->algorithms->energy_tangent(&w->chain, &w->data, qd, dq, dqd);
     tangent[VR_tip2_x] = dtip2[2];
     tangent[VR_tip2_y] = dtip2[0];
     tangent[VR_tip3_x] = dtip3[2];
