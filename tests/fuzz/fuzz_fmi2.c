@@ -24,7 +24,6 @@
  * milliseconds instead of seconds. The input may choose either integrator of CartPole
  * (Integer vr 0, `integrator`); where CVODE is not linked in (--integrator portable), choosing it is
  * refused like any invalid parameter. */
-#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdbool.h>
@@ -35,20 +34,27 @@
 
 #include "fmi2Functions.h"
 #include "fmu_model.h"
+
+typedef struct {
+    fmi2Component c;
+    bool logs;       /* a logger was given */
+    bool co_simulation;
+} Slot;
+
+/* for fuzz_common.h; Run.made_by: the interface of the instance that made each state (0 ME, 1 CS) */
+#define FUZZ_FMI "fmi2"
+#define FUZZ_OK fmi2OK
+#define FUZZ_ERROR fmi2Error
+#define FUZZ_FATAL fmi2Fatal
+#define FUZZ_LAST_STATUS fmi2Pending
+#define FUZZ_FMU_STATE fmi2FMUstate
 #include "fuzz_common.h"
 
-#define MAX_OPS 64
-#define SLOTS 2
 #define STATES 4
-#define SIM_BUDGET 20.0     /* seconds of simulated time per input, all steps together */
 
 static fmi2ValueReference vr(Input *in) { return value_reference(in, (uint32_t)fmu_model_info.n_real); }
 
 /* ---- callbacks: logging that records, allocation that can fail ---- */
-
-static int log_errors;
-static char last_message[2048];
-static long alloc_countdown = -1;  /* the allocation that many calls ahead fails, -1: none */
 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status, fmi2String category,
                    fmi2String message, ...) {
@@ -60,13 +66,11 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     va_start(args, message);
     vsnprintf(last_message, sizeof last_message, message, args);
     va_end(args);
-    if (status == fmi2Error || status == fmi2Fatal) log_errors++;
-    if ((unsigned)status > fmi2Pending) abort();
+    logged((int)status);
 }
 
 static void *fuzz_calloc(size_t n, size_t size) {
-    if (alloc_countdown >= 0 && alloc_countdown-- == 0) return NULL;
-    return calloc(n, size);
+    return allocation_fails() ? NULL : calloc(n, size);
 }
 
 static void fuzz_free(void *p) { free(p); }
@@ -75,67 +79,12 @@ static const fmi2CallbackFunctions CALLBACKS = {logger, fuzz_calloc, fuzz_free, 
 static const fmi2CallbackFunctions QUIET = {NULL, fuzz_calloc, fuzz_free, NULL, NULL};
 static const fmi2CallbackFunctions NO_ALLOCATOR = {logger, NULL, fuzz_free, NULL, NULL};
 
-/* ---- the run ---- */
-
-typedef struct {
-    fmi2Component c;
-    bool logs;       /* a logger was given */
-    bool co_simulation;
-} Slot;
-
-#define FMU_STATES 4
-
-typedef struct {
-    Slot slots[SLOTS];
-    fmi2FMUstate states[FMU_STATES];
-    int interface[FMU_STATES];   /* of the instance that made each state: 0 ME, 1 CS, -1 unknown */
-    unsigned char *bytes;   /* the last serialized state */
-    size_t n_bytes;
-    double budget;
-    bool huge_step_used;
-} Run;
-
-static void check_status(fmi2Status s) {
-    if ((unsigned)s > fmi2Pending) abort();
-}
-
-/* a refused call on an instance with a logger must have said why, naming the call */
-static void expect_logged(const Slot *slot, fmi2Status s, int errors_before, const char *function) {
-    check_status(s);
-    if (s != fmi2Error || !slot->c || !slot->logs) return;
-    if (log_errors == errors_before || !strstr(last_message, function)) {
-        fprintf(stderr, "%s returned fmi2Error without a message naming it (last: \"%s\")\n", function,
-                last_message);
-        abort();
-    }
-}
-
-static fmi2Status last_status;
-static int trace = -1;  /* FUZZ_TRACE=1 in the environment: print every call (to debug an input) */
-
-#define CALL(slot, function, ...)                                                           \
-    do {                                                                                    \
-        const int errors_ = log_errors;                                                     \
-        const fmi2Status status_ = function(__VA_ARGS__);                                   \
-        if (trace) fprintf(stderr, "%s -> %d %s\n", #function, (int)status_,                \
-                           status_ == fmi2Error ? last_message : "");                       \
-        expect_logged((slot), status_, errors_, #function);                                 \
-        last_status = status_;                                                              \
-    } while (0)
+/* ---- the ops ---- */
 
 /* Reals that fmi2OK may never return non-finite: everything but parameters */
-static bool must_be_finite(fmi2ValueReference r) {
+static bool must_be_finite(uint32_t r) {
     if (r >= fmu_model_info.n_real) return false;
     return fmu_model_info.variables[r].causality != FMU_PARAMETER;
-}
-
-static void finite_or_abort(const double *values, size_t n, const char *what) {
-    for (size_t k = 0; k < n; k++) {
-        if (!isfinite(values[k])) {
-            fprintf(stderr, "%s returned fmi2OK with a non-finite value %g at %zu\n", what, values[k], k);
-            abort();
-        }
-    }
 }
 
 static void op_instantiate(Run *run, Input *in, Slot *slot) {
@@ -155,39 +104,27 @@ static void op_instantiate(Run *run, Input *in, Slot *slot) {
     alloc_countdown = -1;
     slot->logs = callbacks && callbacks->logger;
     slot->co_simulation = type == fmi2CoSimulation;
-    if (!slot->c && callbacks && callbacks->logger && callbacks->allocateMemory && log_errors == errors) {
-        fprintf(stderr, "fmi2Instantiate returned NULL without a message\n");
-        abort();
-    }
+    expect_instantiate_message(callbacks && callbacks->logger && callbacks->allocateMemory, slot->c != NULL, errors,
+                               "fmi2Instantiate");
     (void)run;
 }
 
 static void op_get_real(Input *in, Slot *slot) {
-    const size_t n = length(in);
-    const uint8_t flags = u8(in);
-    fmi2ValueReference *refs = malloc(n * sizeof *refs + 1);
-    double *values = malloc(n * sizeof *values + 1);
-    for (size_t k = 0; k < n; k++) refs[k] = vr(in);
-    CALL(slot, fmi2GetReal, slot->c, flags & 1 ? NULL : refs, n, flags & 2 ? NULL : values);
-    if (last_status == fmi2OK)
-        for (size_t k = 0; k < n; k++)
-            if (must_be_finite(refs[k])) finite_or_abort(&values[k], 1, "fmi2GetReal");
-    free(refs);
-    free(values);
+    Reals r = reals_of(in, 1);
+    for (size_t k = 0; k < r.n; k++) r.refs[k] = vr(in);
+    CALL(slot, fmi2GetReal, slot->c, r.flags & 1 ? NULL : r.refs, r.n, r.flags & 2 ? NULL : r.values);
+    if (last_status == fmi2OK) finite_where(r.values, r.refs, r.n, must_be_finite, "fmi2GetReal");
+    free_reals(&r);
 }
 
 static void op_set_real(Input *in, Slot *slot) {
-    const size_t n = length(in);
-    const uint8_t flags = u8(in);
-    fmi2ValueReference *refs = malloc(n * sizeof *refs + 1);
-    double *values = malloc(n * sizeof *values + 1);
-    for (size_t k = 0; k < n; k++) {
-        refs[k] = vr(in);
-        values[k] = real(in);
+    Reals r = reals_of(in, 1);
+    for (size_t k = 0; k < r.n; k++) {
+        r.refs[k] = vr(in);
+        r.values[k] = real(in);
     }
-    CALL(slot, fmi2SetReal, slot->c, flags & 1 ? NULL : refs, n, flags & 2 ? NULL : values);
-    free(refs);
-    free(values);
+    CALL(slot, fmi2SetReal, slot->c, r.flags & 1 ? NULL : r.refs, r.n, r.flags & 2 ? NULL : r.values);
+    free_reals(&r);
 }
 
 static void op_other_types(Input *in, Slot *slot) {
@@ -215,13 +152,8 @@ static void op_other_types(Input *in, Slot *slot) {
 }
 
 static void op_debug_logging(Input *in, Slot *slot) {
-    static const fmi2String names[] = {"logEvents", "logStatusWarning", "logStatusError", "logCalls",
-                                       "logNothing", NULL, ""};
-    const size_t n = length(in) % 5;
-    fmi2String categories[5];
-    for (size_t k = 0; k < n; k++) categories[k] = names[u8(in) % 7];
-    const uint8_t flags = u8(in);
-    CALL(slot, fmi2SetDebugLogging, slot->c, flags & 1, n, flags & 2 ? NULL : categories);
+    const Categories l = log_categories(in);
+    CALL(slot, fmi2SetDebugLogging, slot->c, l.flags & 1, l.n, l.flags & 2 ? NULL : l.names);
 }
 
 static void op_directional(Input *in, Slot *slot) {
@@ -234,9 +166,8 @@ static void op_directional(Input *in, Slot *slot) {
         known[k] = vr(in);
         seed[k] = real(in);
     }
-    CALL(slot, fmi2GetDirectionalDerivative, slot->c, flags & 1 ? NULL : unknown, nu, flags & 2 ? NULL : known, nk,
-         flags & 4 ? NULL : seed, flags & 8 ? NULL : out);
-    if (last_status == fmi2OK) finite_or_abort(out, nu, "fmi2GetDirectionalDerivative");
+    CALL_FINITE(out, nu, slot, fmi2GetDirectionalDerivative, slot->c, flags & 1 ? NULL : unknown, nu,
+                flags & 2 ? NULL : known, nk, flags & 4 ? NULL : seed, flags & 8 ? NULL : out);
     free(unknown);
     free(known);
     free(seed);
@@ -253,19 +184,8 @@ static double current_time(Slot *slot) {
 
 static void op_do_step(Run *run, Input *in, Slot *slot) {
     const uint8_t mode = u8(in);
-    double t = current_time(slot);
-    if ((mode & 3) == 1) t += real(in) * 1e-12;
-    else if ((mode & 3) == 2) t = real(in);
-    const double h = real(in);
-    /* the work bound: positive finite steps spend the budget; one step may exceed it */
-    if (h > 0.0 && isfinite(h)) {
-        if (h > run->budget) {
-            if (run->huge_step_used) return;
-            run->huge_step_used = true;
-        } else {
-            run->budget -= h;
-        }
-    }
+    double t, h;
+    if (!step_of(in, mode, current_time(slot), &run->budget, &run->huge_step_used, &t, &h)) return;
     if (trace) fprintf(stderr, "fmi2DoStep(t = %.17g, h = %.17g)\n", t, h);
     CALL(slot, fmi2DoStep, slot->c, t, h, mode & 4 ? fmi2True : fmi2False);
 }
@@ -292,9 +212,8 @@ static void op_simulate(Run *run, Input *in, Slot *slot) {
         for (size_t i = 0; i < n_inputs; i++) values[i] = real(in);
         CALL(slot, fmi2SetReal, slot->c, inputs, n_inputs, values);
         if (slot->co_simulation) {
-            const double h = 0.01 * (1 + u8(in) % 50);
-            if (h > run->budget) return;
-            run->budget -= h;
+            const double h = simulation_step(in, &run->budget);
+            if (h == 0.0) return;
             CALL(slot, fmi2DoStep, slot->c, current_time(slot), h, fmi2True);
         } else {
             double x[STATES], dx[STATES];
@@ -326,15 +245,9 @@ static void op_model_exchange(Input *in, Slot *slot) {
         break;
     case 4: CALL(slot, fmi2SetTime, slot->c, real(in)); break;
     case 5: CALL(slot, fmi2SetContinuousStates, slot->c, null ? NULL : x, n); break;
-    case 6:
-        CALL(slot, fmi2GetDerivatives, slot->c, null ? NULL : x, n);
-        if (last_status == fmi2OK) finite_or_abort(x, n, "fmi2GetDerivatives");
-        break;
+    case 6: CALL_FINITE(x, n, slot, fmi2GetDerivatives, slot->c, null ? NULL : x, n); break;
     case 7: CALL(slot, fmi2GetEventIndicators, slot->c, null ? NULL : x, n); break;
-    case 8:
-        CALL(slot, fmi2GetContinuousStates, slot->c, null ? NULL : x, n);
-        if (last_status == fmi2OK) finite_or_abort(x, n, "fmi2GetContinuousStates");
-        break;
+    case 8: CALL_FINITE(x, n, slot, fmi2GetContinuousStates, slot->c, null ? NULL : x, n); break;
     default: CALL(slot, fmi2GetNominalsOfContinuousStates, slot->c, null ? NULL : x, n); break;
     }
     free(x);
@@ -358,10 +271,7 @@ static void op_co_simulation(Input *in, Slot *slot) {
     values[0] = real(in);
     switch (which % 8) {
     case 0: CALL(slot, fmi2GetStatus, slot->c, kind, null ? NULL : &status); break;
-    case 1:
-        CALL(slot, fmi2GetRealStatus, slot->c, kind, null ? NULL : &r);
-        if (last_status == fmi2OK) finite_or_abort(&r, 1, "fmi2GetRealStatus");
-        break;
+    case 1: CALL_FINITE(&r, 1, slot, fmi2GetRealStatus, slot->c, kind, null ? NULL : &r); break;
     case 2: CALL(slot, fmi2GetIntegerStatus, slot->c, kind, null ? NULL : &i); break;
     case 3: CALL(slot, fmi2GetBooleanStatus, slot->c, kind, null ? NULL : &b); break;
     case 4: CALL(slot, fmi2GetStringStatus, slot->c, kind, null ? NULL : &s); break;
@@ -372,9 +282,8 @@ static void op_co_simulation(Input *in, Slot *slot) {
 }
 
 static void op_setup(Input *in, Slot *slot) {
-    const uint8_t flags = u8(in);
-    const double tolerance = real(in), start = real(in), stop = real(in);
-    CALL(slot, fmi2SetupExperiment, slot->c, flags & 1, tolerance, start, (flags & 2) != 0, stop);
+    const Experiment e = experiment(in);
+    CALL(slot, fmi2SetupExperiment, slot->c, e.flags & 1, e.tolerance, e.start, (e.flags & 2) != 0, e.stop);
 }
 
 /* FMU states: get, set, free, serialize, and deserialize mutated bytes */
@@ -386,36 +295,30 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
     switch (which % 6) {
     case 0:
         CALL(slot, fmi2GetFMUstate, slot->c, null ? NULL : state);
-        if (last_status == fmi2OK) run->interface[index] = slot->co_simulation;
+        if (last_status == fmi2OK) run->made_by[index] = slot->co_simulation;
         break;
     case 1: CALL(slot, fmi2SetFMUstate, slot->c, null ? NULL : *state); break;
     case 2:
         CALL(slot, fmi2FreeFMUstate, slot->c, null ? NULL : state);
-        if (last_status == fmi2OK) run->interface[index] = -1;
+        if (last_status == fmi2OK) run->made_by[index] = -1;
         break;
     case 3: {
         size_t size = 0;
         CALL(slot, fmi2SerializedFMUstateSize, slot->c, *state, null ? NULL : &size);
         if (last_status != fmi2OK) break;
         /* a buffer of the size, or of what the input says */
-        const size_t room = which & 0x40 ? size - (size > 0) * (u8(in) % 2) : size;
+        const size_t room = serialize_room(in, which, size);
         unsigned char *bytes = malloc(room + 1);
         CALL(slot, fmi2SerializeFMUstate, slot->c, *state, which & 0x20 ? NULL : (fmi2Byte *)bytes, room);
         if (last_status == fmi2OK) {
-            free(run->bytes);
-            run->bytes = bytes;
-            run->n_bytes = size;
+            keep_serialized(run, bytes, size);
             /* what the FMU serialized, an instance of the same interface deserializes (given memory) */
             fmi2FMUstate copy = NULL;
             const int errors = log_errors;
-            const long countdown = alloc_countdown;
-            alloc_countdown = -1;
-            if (run->interface[index] == slot->co_simulation &&
-                fmi2DeSerializeFMUstate(slot->c, (fmi2Byte *)bytes, size, &copy) != fmi2OK) {
-                fprintf(stderr, "a serialized state does not deserialize: %s\n",
-                        log_errors > errors ? last_message : "(no message)");
-                abort();
-            }
+            const long countdown = memory_given();
+            if (run->made_by[index] == slot->co_simulation &&
+                fmi2DeSerializeFMUstate(slot->c, (fmi2Byte *)bytes, size, &copy) != fmi2OK)
+                not_deserialized(errors);
             fmi2FreeFMUstate(slot->c, &copy);
             alloc_countdown = countdown;
         } else {
@@ -431,7 +334,7 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
         unsigned char *bytes = mutated_state(in, which, run->bytes, run->n_bytes, header, fmu_model_info.n_real,
                                              &n, &null_state);
         CALL(slot, fmi2DeSerializeFMUstate, slot->c, null ? NULL : (fmi2Byte *)bytes, n, null_state ? NULL : state);
-        if (last_status == fmi2OK) run->interface[index] = slot->co_simulation;
+        if (last_status == fmi2OK) run->made_by[index] = slot->co_simulation;
         free(bytes);
         break;
     }
@@ -447,56 +350,38 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
     }
 }
 
-static void run_input(Run *run, Input *in) {
-    int allocator_armed = 0;  /* ops left during which an allocation may fail */
-    for (int op = 0; op < MAX_OPS && in->n > 0; op++) {
-        const uint8_t code = u8(in);
-        Slot *slot = &run->slots[(code >> 7) & 1];
-        if (allocator_armed > 0 && --allocator_armed == 0) alloc_countdown = -1;
-        switch ((code & 0x7F) % 21) {
-        case 0: op_instantiate(run, in, slot); break;
-        case 1:
-            fmi2FreeInstance(slot->c);
-            slot->c = NULL;
-            break;
-        case 2: op_setup(in, slot); break;
-        case 3: CALL(slot, fmi2EnterInitializationMode, slot->c); break;
-        case 4: CALL(slot, fmi2ExitInitializationMode, slot->c); break;
-        case 5: CALL(slot, fmi2Terminate, slot->c); break;
-        case 6: CALL(slot, fmi2Reset, slot->c); break;
-        case 7: op_debug_logging(in, slot); break;
-        case 8: op_get_real(in, slot); break;
-        case 9:
-        case 10: op_set_real(in, slot); break;
-        case 11: op_other_types(in, slot); break;
-        case 12:
-        case 13: op_fmu_state(run, in, slot); break;
-        case 14: op_directional(in, slot); break;
-        case 15: op_model_exchange(in, slot); break;
-        case 16: op_do_step(run, in, slot); break;
-        case 17: op_co_simulation(in, slot); break;
-        case 20:
-            /* the allocation that many calls ahead fails, during the next op */
-            alloc_countdown = u8(in) % 4;
-            allocator_armed = 2;
-            break;
-        default: op_simulate(run, in, slot); break;
-        }
+/* op 20 arms the allocator (run_ops) */
+static void op(Run *run, Input *in, Slot *slot, unsigned which) {
+    switch (which) {
+    case 0: op_instantiate(run, in, slot); break;
+    case 1:
+        fmi2FreeInstance(slot->c);
+        slot->c = NULL;
+        break;
+    case 2: op_setup(in, slot); break;
+    case 3: CALL(slot, fmi2EnterInitializationMode, slot->c); break;
+    case 4: CALL(slot, fmi2ExitInitializationMode, slot->c); break;
+    case 5: CALL(slot, fmi2Terminate, slot->c); break;
+    case 6: CALL(slot, fmi2Reset, slot->c); break;
+    case 7: op_debug_logging(in, slot); break;
+    case 8: op_get_real(in, slot); break;
+    case 9:
+    case 10: op_set_real(in, slot); break;
+    case 11: op_other_types(in, slot); break;
+    case 12:
+    case 13: op_fmu_state(run, in, slot); break;
+    case 14: op_directional(in, slot); break;
+    case 15: op_model_exchange(in, slot); break;
+    case 16: op_do_step(run, in, slot); break;
+    case 17: op_co_simulation(in, slot); break;
+    default: op_simulate(run, in, slot); break;
     }
-    alloc_countdown = -1;
 }
-
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     Input in = {data, size};
-    if (trace < 0) trace = getenv("FUZZ_TRACE") != NULL;
     Run run;
-    memset(&run, 0, sizeof run);
-    run.budget = SIM_BUDGET;
-    for (int k = 0; k < FMU_STATES; k++) run.interface[k] = -1;
-    log_errors = 0;
-    last_message[0] = '\0';
+    start_run(&run);
     /* start with an instance of the interface the first byte chooses, initialized or not */
     const uint8_t first = u8(&in);
     Slot *slot = &run.slots[0];
@@ -511,7 +396,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         CALL(slot, fmi2ExitInitializationMode, slot->c);
         if (!slot->co_simulation && (first & 4)) CALL(slot, fmi2EnterContinuousTimeMode, slot->c);
     }
-    run_input(&run, &in);
+    run_ops(&run, &in, 21, op);
     /* everything goes back: LeakSanitizer then checks the FMU freed what it took */
     for (int k = 0; k < FMU_STATES; k++) free(run.states[k]);
     for (int k = 0; k < SLOTS; k++) fmi2FreeInstance(run.slots[k].c);

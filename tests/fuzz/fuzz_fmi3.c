@@ -31,7 +31,6 @@
  *
  * Work per input is bounded as in fuzz_fmi2.c: at most MAX_OPS calls, a budget of
  * simulated time for the Co-Simulation steps, the integrators' step limit lowered. */
-#include <float.h>
 #include <math.h>
 #include <stdbool.h>
 #include <stdint.h>
@@ -40,17 +39,29 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
+
+typedef enum { MODEL_EXCHANGE, CO_SIMULATION, CO_SIMULATION_EVENTS } Kind;
+
+typedef struct {
+    fmi3Instance c;
+    bool logs;  /* a logger was given */
+    Kind kind;
+} Slot;
+
+/* for fuzz_common.h; Run.made_by: the Kind of the instance that made (or took) each state */
+#define FUZZ_FMI "fmi3"
+#define FUZZ_OK fmi3OK
+#define FUZZ_ERROR fmi3Error
+#define FUZZ_FATAL fmi3Fatal
+#define FUZZ_LAST_STATUS fmi3Fatal
+#define FUZZ_FMU_STATE fmi3FMUState
 #include "fuzz_common.h"
 
 #ifndef FUZZ_TOKEN
 #error "FUZZ_TOKEN, FUZZ_IDENTIFIER and FUZZ_VARIABLES come from the build (tools/hardening.py)"
 #endif
 
-#define MAX_OPS 64
-#define SLOTS 2
 #define STATES FUZZ_STATES  /* the continuous states of the model description */
-#define FMU_STATES 4
-#define SIM_BUDGET 20.0
 
 static const char VARIABLES[] = FUZZ_VARIABLES;
 #define N_VR ((uint32_t)(sizeof VARIABLES - 1))
@@ -58,7 +69,7 @@ static const char VARIABLES[] = FUZZ_VARIABLES;
 static fmi3ValueReference vr(Input *in) { return value_reference(in, N_VR); }
 
 /* the Float64 values fmi3OK may never return non-finite: all but parameters' */
-static bool must_be_finite(fmi3ValueReference r) { return r < N_VR && VARIABLES[r] != 'p'; }
+static bool must_be_finite(uint32_t r) { return r < N_VR && VARIABLES[r] != 'p'; }
 
 /* the number of Float64 variables of the table (time is not one), as in a serialized state */
 static size_t n_float64(void) {
@@ -79,24 +90,18 @@ static fmi3ValueReference vr_of_kind(Input *in, const char *kinds) {
 
 /* ---- callbacks: logging that records; calloc that can fail ---- */
 
-static int log_errors;
-static char last_message[2048];
-static long alloc_countdown = -1;  /* the calloc that many calls ahead fails, -1: none */
-
 void *__real_calloc(size_t n, size_t size);
 void *__wrap_calloc(size_t n, size_t size);
 
 void *__wrap_calloc(size_t n, size_t size) {
-    if (alloc_countdown >= 0 && alloc_countdown-- == 0) return NULL;
-    return __real_calloc(n, size);
+    return allocation_fails() ? NULL : __real_calloc(n, size);
 }
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message) {
     (void)env;
     if (category) (void)strlen(category);  /* a terminated string */
     snprintf(last_message, sizeof last_message, "%s", message ? message : "(NULL)");
-    if (status == fmi3Error || status == fmi3Fatal) log_errors++;
-    if ((unsigned)status > fmi3Fatal) abort();
+    logged((int)status);
 }
 
 /* the harness's own zeroed memory: malloc, so that a calloc meant to fail is the FMU's */
@@ -116,25 +121,7 @@ typedef union {
     fmi3IntervalQualifier q;
 } Any;
 
-/* ---- the run ---- */
-
-typedef enum { MODEL_EXCHANGE, CO_SIMULATION, CO_SIMULATION_EVENTS } Kind;
-
-typedef struct {
-    fmi3Instance c;
-    bool logs;  /* a logger was given */
-    Kind kind;
-} Slot;
-
-typedef struct {
-    Slot slots[SLOTS];
-    fmi3FMUState states[FMU_STATES];
-    int made_by[FMU_STATES];    /* the Kind of the instance that made (or took) each state, -1: unknown */
-    unsigned char *bytes;       /* the last serialized state */
-    size_t n_bytes;
-    double budget;
-    bool huge_step_used;
-} Run;
+/* ---- the ops ---- */
 
 static bool co_simulation(const Slot *slot) { return slot->kind != MODEL_EXCHANGE; }
 
@@ -143,42 +130,6 @@ static bool co_simulation(const Slot *slot) { return slot->kind != MODEL_EXCHANG
  * (a state saved in event mode is no Co-Simulation state without it: fmu_state_check). */
 static bool takes_states_of(Kind kind, int made_by) {
     return (int)kind == made_by || (kind == CO_SIMULATION_EVENTS && made_by == CO_SIMULATION);
-}
-
-static void check_status(fmi3Status s) {
-    if ((unsigned)s > fmi3Fatal) abort();
-}
-
-static void expect_logged(const Slot *slot, fmi3Status s, int errors_before, const char *function) {
-    check_status(s);
-    if (s != fmi3Error || !slot->c || !slot->logs) return;
-    if (log_errors == errors_before || !strstr(last_message, function)) {
-        fprintf(stderr, "%s returned fmi3Error without a message naming it (last: \"%s\")\n", function,
-                last_message);
-        abort();
-    }
-}
-
-static fmi3Status last_status;
-static int trace = -1;
-
-#define CALL(slot, function, ...)                                                           \
-    do {                                                                                    \
-        const int errors_ = log_errors;                                                     \
-        const fmi3Status status_ = function(__VA_ARGS__);                                   \
-        if (trace) fprintf(stderr, "%s -> %d %s\n", #function, (int)status_,                \
-                           status_ == fmi3Error ? last_message : "");                       \
-        expect_logged((slot), status_, errors_, #function);                                 \
-        last_status = status_;                                                              \
-    } while (0)
-
-static void finite_or_abort(const double *values, size_t n, const char *what) {
-    for (size_t k = 0; k < n; k++) {
-        if (!isfinite(values[k])) {
-            fprintf(stderr, "%s returned fmi3OK with a non-finite value %g at %zu\n", what, values[k], k);
-            abort();
-        }
-    }
 }
 
 /* nValues as the input says: usually right, sometimes off by one or zero */
@@ -217,41 +168,29 @@ static void op_instantiate(Input *in, Slot *slot) {
         slot->c = instantiate(slot, kind, name, token, logs, more & 1, (more >> 1) % 3);
     }
     alloc_countdown = -1;
-    if (!slot->c && logs && log_errors == errors) {
-        fprintf(stderr, "an fmi3Instantiate function returned NULL without a message\n");
-        abort();
-    }
+    expect_instantiate_message(logs, slot->c != NULL, errors, "an fmi3Instantiate function");
 }
 
+/* Float64: room for one value more, which a wrong nValues may take */
 static void op_get_float64(Input *in, Slot *slot) {
-    const size_t n = length(in);
-    const uint8_t flags = u8(in);
-    fmi3ValueReference *refs = malloc(n * sizeof *refs + 1);
-    double *values = malloc((n + 1) * sizeof *values);
-    for (size_t k = 0; k < n; k++) refs[k] = flags & 0x10 ? vr_of_kind(in, "fut") : vr(in);
-    CALL(slot, fmi3GetFloat64, slot->c, flags & 1 ? NULL : refs, n, flags & 2 ? NULL : values,
-         n_values(n, flags));
-    if (last_status == fmi3OK)
-        for (size_t k = 0; k < n; k++)
-            if (must_be_finite(refs[k])) finite_or_abort(&values[k], 1, "fmi3GetFloat64");
-    free(refs);
-    free(values);
+    Reals r = reals_of(in, sizeof(double));
+    for (size_t k = 0; k < r.n; k++) r.refs[k] = r.flags & 0x10 ? vr_of_kind(in, "fut") : vr(in);
+    CALL(slot, fmi3GetFloat64, slot->c, r.flags & 1 ? NULL : r.refs, r.n, r.flags & 2 ? NULL : r.values,
+         n_values(r.n, r.flags));
+    if (last_status == fmi3OK) finite_where(r.values, r.refs, r.n, must_be_finite, "fmi3GetFloat64");
+    free_reals(&r);
 }
 
 static void op_set_float64(Input *in, Slot *slot) {
-    const size_t n = length(in);
-    const uint8_t flags = u8(in);
-    fmi3ValueReference *refs = malloc(n * sizeof *refs + 1);
-    double *values = malloc((n + 1) * sizeof *values);
-    for (size_t k = 0; k < n; k++) {
-        refs[k] = flags & 0x10 ? vr_of_kind(in, "pu") : vr(in);
-        values[k] = real(in);
+    Reals r = reals_of(in, sizeof(double));
+    for (size_t k = 0; k < r.n; k++) {
+        r.refs[k] = r.flags & 0x10 ? vr_of_kind(in, "pu") : vr(in);
+        r.values[k] = real(in);
     }
-    values[n] = 0.0;
-    CALL(slot, fmi3SetFloat64, slot->c, flags & 1 ? NULL : refs, n, flags & 2 ? NULL : values,
-         n_values(n, flags));
-    free(refs);
-    free(values);
+    r.values[r.n] = 0.0;
+    CALL(slot, fmi3SetFloat64, slot->c, r.flags & 1 ? NULL : r.refs, r.n, r.flags & 2 ? NULL : r.values,
+         n_values(r.n, r.flags));
+    free_reals(&r);
 }
 
 /* Int64 (the Enumeration `integrator`), Int32 and Boolean: the types with a getter that
@@ -339,13 +278,8 @@ static void op_other_types(Input *in, Slot *slot) {
 }
 
 static void op_debug_logging(Input *in, Slot *slot) {
-    static const fmi3String names[] = {"logEvents", "logStatusWarning", "logStatusError", "logCalls",
-                                       "logNothing", NULL, ""};
-    const size_t n = length(in) % 5;
-    fmi3String categories[5];
-    for (size_t k = 0; k < n; k++) categories[k] = names[u8(in) % 7];
-    const uint8_t flags = u8(in);
-    CALL(slot, fmi3SetDebugLogging, slot->c, flags & 1, n, flags & 2 ? NULL : categories);
+    const Categories l = log_categories(in);
+    CALL(slot, fmi3SetDebugLogging, slot->c, l.flags & 1, l.n, l.flags & 2 ? NULL : l.names);
 }
 
 /* directional (J seed) or adjoint (seed^T J) derivative, sizes right or as the input says */
@@ -362,13 +296,10 @@ static void op_derivative(Input *in, Slot *slot, bool adjoint) {
     const fmi3ValueReference *u = flags & 1 ? NULL : unknown, *k = flags & 2 ? NULL : known;
     const double *s = flags & 4 ? NULL : seed;
     double *o = flags & 8 ? NULL : out;
-    if (adjoint) {
-        CALL(slot, fmi3GetAdjointDerivative, slot->c, u, nu, k, nk, s, n_seed + wrong, o, n_out);
-        if (last_status == fmi3OK) finite_or_abort(out, n_out, "fmi3GetAdjointDerivative");
-    } else {
-        CALL(slot, fmi3GetDirectionalDerivative, slot->c, u, nu, k, nk, s, n_seed, o, n_out + wrong);
-        if (last_status == fmi3OK) finite_or_abort(out, n_out, "fmi3GetDirectionalDerivative");
-    }
+    if (adjoint)
+        CALL_FINITE(out, n_out, slot, fmi3GetAdjointDerivative, slot->c, u, nu, k, nk, s, n_seed + wrong, o, n_out);
+    else
+        CALL_FINITE(out, n_out, slot, fmi3GetDirectionalDerivative, slot->c, u, nu, k, nk, s, n_seed, o, n_out + wrong);
     free(unknown);
     free(known);
     free(seed);
@@ -396,18 +327,8 @@ static void do_step(Slot *slot, double t, double h, uint8_t flags) {
 
 static void op_do_step(Run *run, Input *in, Slot *slot) {
     const uint8_t mode = u8(in);
-    double t = current_time(slot);
-    if ((mode & 3) == 1) t += real(in) * 1e-12;
-    else if ((mode & 3) == 2) t = real(in);
-    const double h = real(in);
-    if (h > 0.0 && isfinite(h)) {
-        if (h > run->budget) {
-            if (run->huge_step_used) return;
-            run->huge_step_used = true;
-        } else {
-            run->budget -= h;
-        }
-    }
+    double t, h;
+    if (!step_of(in, mode, current_time(slot), &run->budget, &run->huge_step_used, &t, &h)) return;
     if (trace) fprintf(stderr, "fmi3DoStep(t = %.17g, h = %.17g)\n", t, h);
     do_step(slot, t, h, mode);
 }
@@ -424,9 +345,8 @@ static void op_simulate(Run *run, Input *in, Slot *slot) {
         for (size_t i = 0; i < n_inputs; i++) values[i] = real(in);
         CALL(slot, fmi3SetFloat64, slot->c, inputs, n_inputs, values, n_inputs);
         if (co_simulation(slot)) {
-            const double h = 0.01 * (1 + u8(in) % 50);
-            if (h > run->budget) return;
-            run->budget -= h;
+            const double h = simulation_step(in, &run->budget);
+            if (h == 0.0) return;
             do_step(slot, current_time(slot), h, 0);
         } else {
             double x[STATES], dx[STATES];
@@ -476,19 +396,10 @@ static void op_model_exchange(Input *in, Slot *slot) {
         break;
     case 3: CALL(slot, fmi3SetTime, slot->c, real(in)); break;
     case 4: CALL(slot, fmi3SetContinuousStates, slot->c, null ? NULL : x, n); break;
-    case 5:
-        CALL(slot, fmi3GetContinuousStateDerivatives, slot->c, null ? NULL : x, n);
-        if (last_status == fmi3OK) finite_or_abort(x, n, "fmi3GetContinuousStateDerivatives");
-        break;
+    case 5: CALL_FINITE(x, n, slot, fmi3GetContinuousStateDerivatives, slot->c, null ? NULL : x, n); break;
     case 6: CALL(slot, fmi3GetEventIndicators, slot->c, null ? NULL : x, n); break;
-    case 7:
-        CALL(slot, fmi3GetContinuousStates, slot->c, null ? NULL : x, n);
-        if (last_status == fmi3OK) finite_or_abort(x, n, "fmi3GetContinuousStates");
-        break;
-    case 8:
-        CALL(slot, fmi3GetNominalsOfContinuousStates, slot->c, null ? NULL : x, n);
-        if (last_status == fmi3OK) finite_or_abort(x, n, "fmi3GetNominalsOfContinuousStates");
-        break;
+    case 7: CALL_FINITE(x, n, slot, fmi3GetContinuousStates, slot->c, null ? NULL : x, n); break;
+    case 8: CALL_FINITE(x, n, slot, fmi3GetNominalsOfContinuousStates, slot->c, null ? NULL : x, n); break;
     default: {
         const fmi3ValueReference refs[2] = {vr(in), vr(in)};
         const fmi3Int32 orders[2] = {1, 2};
@@ -524,9 +435,8 @@ static void op_unsupported(Input *in, Slot *slot) {
 }
 
 static void op_enter_initialization(Input *in, Slot *slot) {
-    const uint8_t flags = u8(in);
-    const double tolerance = real(in), start = real(in), stop = real(in);
-    CALL(slot, fmi3EnterInitializationMode, slot->c, flags & 1, tolerance, start, (flags & 2) != 0, stop);
+    const Experiment e = experiment(in);
+    CALL(slot, fmi3EnterInitializationMode, slot->c, e.flags & 1, e.tolerance, e.start, (e.flags & 2) != 0, e.stop);
 }
 
 static void forget_state(Run *run, int index) {
@@ -554,27 +464,20 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
         size_t size = 0;
         CALL(slot, fmi3SerializedFMUStateSize, slot->c, *state, null ? NULL : &size);
         if (last_status != fmi3OK) break;
-        const size_t room = which & 0x40 ? size - (size > 0) * (u8(in) % 2) : size;
+        const size_t room = serialize_room(in, which, size);
         unsigned char *bytes = malloc(room + 1);
         CALL(slot, fmi3SerializeFMUState, slot->c, *state, which & 0x20 ? NULL : (fmi3Byte *)bytes, room);
         if (last_status != fmi3OK) {
             free(bytes);
             break;
         }
-        free(run->bytes);
-        run->bytes = bytes;
-        run->n_bytes = size;
+        keep_serialized(run, bytes, size);
         /* what the FMU serialized, an instance that takes such states deserializes (given memory) */
         fmi3FMUState copy = NULL;
         const int errors = log_errors;
-        const long countdown = alloc_countdown;
-        alloc_countdown = -1;
+        const long countdown = memory_given();
         if (takes_states_of(slot->kind, run->made_by[index])) {
-            if (fmi3DeserializeFMUState(slot->c, bytes, size, &copy) != fmi3OK) {
-                fprintf(stderr, "a serialized state does not deserialize: %s\n",
-                        log_errors > errors ? last_message : "(no message)");
-                abort();
-            }
+            if (fmi3DeserializeFMUState(slot->c, bytes, size, &copy) != fmi3OK) not_deserialized(errors);
             fmi3FreeFMUState(slot->c, &copy);
         }
         alloc_countdown = countdown;
@@ -603,44 +506,34 @@ static void op_fmu_state(Run *run, Input *in, Slot *slot) {
     }
 }
 
-static void run_input(Run *run, Input *in) {
-    int allocator_armed = 0;  /* ops left during which an allocation may fail */
-    for (int op = 0; op < MAX_OPS && in->n > 0; op++) {
-        const uint8_t code = u8(in);
-        Slot *slot = &run->slots[(code >> 7) & 1];
-        if (allocator_armed > 0 && --allocator_armed == 0) alloc_countdown = -1;
-        switch ((code & 0x7F) % 22) {
-        case 0: op_instantiate(in, slot); break;
-        case 1:
-            fmi3FreeInstance(slot->c);
-            slot->c = NULL;
-            break;
-        case 2: op_enter_initialization(in, slot); break;
-        case 3: CALL(slot, fmi3ExitInitializationMode, slot->c); break;
-        case 4: CALL(slot, fmi3Terminate, slot->c); break;
-        case 5: CALL(slot, fmi3Reset, slot->c); break;
-        case 6: op_debug_logging(in, slot); break;
-        case 7: op_get_float64(in, slot); break;
-        case 8:
-        case 9: op_set_float64(in, slot); break;
-        case 10: op_integers(in, slot); break;
-        case 11: op_other_types(in, slot); break;
-        case 12:
-        case 13: op_fmu_state(run, in, slot); break;
-        case 14: op_derivative(in, slot, false); break;
-        case 15: op_derivative(in, slot, true); break;
-        case 16: op_model_exchange(in, slot); break;
-        case 17: op_do_step(run, in, slot); break;
-        case 18: op_events(in, slot); break;
-        case 19: op_unsupported(in, slot); break;
-        case 21:
-            alloc_countdown = u8(in) % 4;
-            allocator_armed = 2;
-            break;
-        default: op_simulate(run, in, slot); break;
-        }
+/* op 21 arms the allocator (run_ops) */
+static void op(Run *run, Input *in, Slot *slot, unsigned which) {
+    switch (which) {
+    case 0: op_instantiate(in, slot); break;
+    case 1:
+        fmi3FreeInstance(slot->c);
+        slot->c = NULL;
+        break;
+    case 2: op_enter_initialization(in, slot); break;
+    case 3: CALL(slot, fmi3ExitInitializationMode, slot->c); break;
+    case 4: CALL(slot, fmi3Terminate, slot->c); break;
+    case 5: CALL(slot, fmi3Reset, slot->c); break;
+    case 6: op_debug_logging(in, slot); break;
+    case 7: op_get_float64(in, slot); break;
+    case 8:
+    case 9: op_set_float64(in, slot); break;
+    case 10: op_integers(in, slot); break;
+    case 11: op_other_types(in, slot); break;
+    case 12:
+    case 13: op_fmu_state(run, in, slot); break;
+    case 14: op_derivative(in, slot, false); break;
+    case 15: op_derivative(in, slot, true); break;
+    case 16: op_model_exchange(in, slot); break;
+    case 17: op_do_step(run, in, slot); break;
+    case 18: op_events(in, slot); break;
+    case 19: op_unsupported(in, slot); break;
+    default: op_simulate(run, in, slot); break;
     }
-    alloc_countdown = -1;
 }
 
 /* FMU states are freed through an instance, as FMI 3.0 has it: a live one, or one made
@@ -661,17 +554,10 @@ static void free_states(Run *run) {
     fmi3FreeInstance(helper);
 }
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
-
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     Input in = {data, size};
-    if (trace < 0) trace = getenv("FUZZ_TRACE") != NULL;
     Run run;
-    memset(&run, 0, sizeof run);
-    run.budget = SIM_BUDGET;
-    for (int k = 0; k < FMU_STATES; k++) run.made_by[k] = -1;
-    log_errors = 0;
-    last_message[0] = '\0';
+    start_run(&run);
     /* first byte: the interface (bits 0-1: ME, CS, CS with event mode), bit 2 initialize,
      * bit 3 then continuous-time mode (ME) or step mode (CS with event mode) */
     const uint8_t first = u8(&in);
@@ -686,7 +572,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
             else if (slot->kind == CO_SIMULATION_EVENTS) CALL(slot, fmi3EnterStepMode, slot->c);
         }
     }
-    run_input(&run, &in);
+    run_ops(&run, &in, 22, op);
     /* everything goes back: LeakSanitizer then checks the FMU freed what it took */
     free_states(&run);
     for (int k = 0; k < SLOTS; k++) fmi3FreeInstance(run.slots[k].c);
