@@ -60,7 +60,7 @@ def model_description(fmu_path):
 @pytest.fixture(scope="session")
 def vr(model_description) -> dict[str, int]:
     """Value reference by variable name, read from the FMU's own model description."""
-    return {v.name: v.valueReference for v in model_description.modelVariables}
+    return value_references(model_description)
 
 
 class LogCapture:
@@ -115,6 +115,20 @@ def instantiate(kind: str, md, unzipdir: str, name: str = "instance", logger: Lo
     return fmu, logger
 
 
+def value_references(md) -> dict[str, int]:
+    """Value reference by variable name, from a model description."""
+    return {v.name: v.valueReference for v in md.modelVariables}
+
+
+def free_instances(fmus) -> None:
+    """fmiFreeInstance on each of `fmus`, whatever state it is in (a failed test may leave any)."""
+    for fmu in fmus:
+        try:
+            fmu.freeInstance()
+        except Exception:
+            pass
+
+
 class _Instances:
     """The instances one test makes of one extracted FMU, all freed at its teardown."""
 
@@ -127,11 +141,7 @@ class _Instances:
         return fmu, logger
 
     def free_all(self) -> None:
-        for fmu in self.created:
-            try:
-                fmu.freeInstance()
-            except Exception:
-                pass
+        free_instances(self.created)
 
 
 @pytest.fixture
@@ -161,7 +171,7 @@ def controller_unzipdir(controller_fmu_path, tmp_path_factory) -> str:
 @pytest.fixture(scope="session")
 def cvr(controller_md) -> dict[str, int]:
     """Value reference by variable name of the controller."""
-    return {v.name: v.valueReference for v in controller_md.modelVariables}
+    return value_references(controller_md)
 
 
 @pytest.fixture

@@ -14,7 +14,7 @@ import pytest
 from fmpy import extract, read_model_description
 
 import double_pole_reference as ref
-from conftest import DIST, _ensure_built, _Instances
+from conftest import DIST, _ensure_built, _Instances, free_instances, value_references
 from fmi3_support import _make, fmi3_path
 
 DOUBLE_POLE_FMU = DIST / "CartDoublePole.fmu"
@@ -40,7 +40,7 @@ def double_pole_unzipdir(double_pole_path, tmp_path_factory) -> str:
 @pytest.fixture(scope="session")
 def dvr(double_pole_md) -> dict[str, int]:
     """FMI 2.0 value reference by name, from the FMU's own model description."""
-    return {v.name: v.valueReference for v in double_pole_md.modelVariables}
+    return value_references(double_pole_md)
 
 
 @pytest.fixture
@@ -63,7 +63,7 @@ def double_pole_md3(double_pole3_path):
 
 @pytest.fixture(scope="session")
 def dvr3(double_pole_md3) -> dict[str, int]:
-    return {v.name: v.valueReference for v in double_pole_md3.modelVariables}
+    return value_references(double_pole_md3)
 
 
 @pytest.fixture
@@ -73,11 +73,7 @@ def make_double_pole3(double_pole_md3, double_pole3_path, tmp_path_factory):
     created = []
     yield lambda kind="ME", name="instance", log=None, event_mode=False: _make(
         created, double_pole_md3, unzipdir, kind, name, log, event_mode)
-    for fmu in created:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+    free_instances(created)
 
 
 def ptr(a: np.ndarray):

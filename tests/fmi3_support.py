@@ -15,7 +15,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Byte, fmi3Float64, fmi3FMUState, fmi3LogMessageCallback
 
-from conftest import DIST, ROOT, _ensure_built
+from conftest import DIST, ROOT, _ensure_built, free_instances, value_references
 
 FMI3_DIST = DIST / "fmi3"
 FMI3_OK, FMI3_WARNING, FMI3_DISCARD, FMI3_ERROR = 0, 1, 2, 3
@@ -94,7 +94,7 @@ def controller_md3(controller3_path):
 @pytest.fixture(scope="session")
 def vr3(md3) -> dict[str, int]:
     """FMI 3.0 value reference by name, from the FMU's own model description."""
-    return {v.name: v.valueReference for v in md3.modelVariables}
+    return value_references(md3)
 
 
 def _make(created, md, unzipdir, kind, name, log, event_mode, token=None):
@@ -118,11 +118,7 @@ def make3(md3, unzip3):
     created = []
     yield lambda kind="ME", name="instance", log=None, event_mode=False: _make(
         created, md3, unzip3, kind, name, log, event_mode)
-    for fmu in created:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+    free_instances(created)
 
 
 @pytest.fixture
@@ -130,11 +126,7 @@ def make_controller3(controller_md3, controller_unzip3):
     created = []
     yield lambda name="controller", log=None, event_mode=False: _make(
         created, controller_md3, controller_unzip3, "CS", name, log, event_mode)
-    for fmu in created:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+    free_instances(created)
 
 
 def to_continuous_time(fmu, start: dict[int, float] | None = None, tolerance=None):

@@ -18,9 +18,7 @@ import scipy.linalg
 from fmpy.fmi1 import FMICallException
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "examples"))
-sys.path.insert(0, str(ROOT / "examples" / "cosim"))
-sys.path.insert(0, str(ROOT / "tools"))
+from cosim_support import every_engine  # noqa: E402  (examples/, examples/cosim/, tools/ on the path)
 import cosim  # noqa: E402  examples/cosim.py
 import ecos_runner  # noqa: E402
 import libcosim_runner  # noqa: E402
@@ -53,12 +51,7 @@ def master(ssp_path):
 @pytest.fixture(scope="session")
 def default_runs(master, ssp_path) -> dict[str, np.ndarray]:
     """From rest hanging straight down, default parameters, 10 ms steps, 12 s."""
-    return {
-        "fmpy-gauss-seidel": master.run(12.0, STEP, coupling="gauss-seidel"),
-        "fmpy-jacobi": master.run(12.0, STEP, coupling="jacobi"),
-        "libcosim": libcosim_runner.run_libcosim(ssp_path, 12.0, STEP),
-        "ecos": ecos_runner.run_ecos(ssp_path, 12.0, STEP),
-    }
+    return every_engine(master, ssp_path, 12.0, STEP)
 
 
 class Controller:

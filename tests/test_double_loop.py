@@ -22,12 +22,10 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
 import double_pole_reference as ref
-from conftest import DIST, SANITIZED, _Instances
+from conftest import DIST, SANITIZED, _Instances, value_references
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "examples"))
-sys.path.insert(0, str(ROOT / "examples" / "cosim"))
-sys.path.insert(0, str(ROOT / "tools"))
+from cosim_support import every_engine  # noqa: E402  (examples/, examples/cosim/, tools/ on the path)
 import cosim  # noqa: E402  examples/cosim.py
 import ecos_runner  # noqa: E402
 import libcosim_runner  # noqa: E402
@@ -156,12 +154,7 @@ def double_master(double_ssp):
 @pytest.fixture(scope="session")
 def runs(double_master, double_ssp) -> dict[str, np.ndarray]:
     """The SSP's loop, 10 s of 10 ms steps, on every engine."""
-    return {
-        "fmpy-gauss-seidel": double_master.run(10.0, STEP, coupling="gauss-seidel"),
-        "fmpy-jacobi": double_master.run(10.0, STEP, coupling="jacobi"),
-        "libcosim": libcosim_runner.run_libcosim(double_ssp, 10.0, STEP),
-        "ecos": ecos_runner.run_ecos(double_ssp, 10.0, STEP),
-    }
+    return every_engine(double_master, double_ssp, 10.0, STEP)
 
 
 @pytest.fixture(scope="session")
@@ -172,7 +165,7 @@ def controller_md():
 
 @pytest.fixture(scope="session")
 def ctl_vr(controller_md) -> dict[str, int]:
-    return {v.name: v.valueReference for v in controller_md.modelVariables}
+    return value_references(controller_md)
 
 
 @pytest.fixture
@@ -230,7 +223,7 @@ def test_hand_linearization_is_the_plant_fmus(p, tmp_path):
     mode) at upright rest: the controller designs on the plant it is connected to."""
     from conftest import instantiate
     md = read_model_description(str(PLANT_FMU))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
+    vr = value_references(md)
     fmu, _ = instantiate("ME", md, extract(str(PLANT_FMU), str(tmp_path)))
     try:
         fmu.setReal([vr[k] for k in PHYSICAL] + [vr[f"{n}_start"] for n in STATE],
@@ -280,7 +273,7 @@ def test_fmi3_controller_computes_the_same(make_controller, ctl_vr, tmp_path):
     from fmpy.fmi3 import FMU3Slave
     path = DIST / "fmi3" / "CartDoublePoleController.fmu"
     md3 = read_model_description(str(path))
-    vr3 = {v.name: v.valueReference for v in md3.modelVariables}
+    vr3 = value_references(md3)
     fmu3 = FMU3Slave(guid=md3.guid, unzipDirectory=extract(str(path), str(tmp_path)),
                      modelIdentifier="CartDoublePoleController", instanceName="c3")
     fmu3.instantiate()
