@@ -875,3 +875,24 @@ def test_derivative_arguments_are_checked(make3, vr3, make_controller3):
     assert status_of(ctl.fmi3GetDirectionalDerivative, ctl.component, vrs(24), 1, vrs(21), 1, f64(1), 1, sens,
                      1) == FMI3_ERROR
     assert "providesDirectionalDerivatives is false" in clog.text()
+
+
+@pytest.mark.parametrize("bit", [1 << 5, 1 << 6], ids=["stepFailed", "stepCanceled"])
+def test_an_fmu_state_in_a_state_fmi3_does_not_have_is_refused(make3, vr3, bit):
+    """Found by the 30-minute FMI 3.0 fuzz run (tests/fuzz/fmi3/regressions/fmu_state_in_fmi2_step_failed):
+    a checksum-valid Co-Simulation state claiming FMI 2.0's stepFailed or stepCanceled was taken by
+    fmi3DeserializeFMUState and fmi3SetFMUState, and left the instance in a state where no FMI 3.0
+    call was allowed, fmi3FreeFMUState included."""
+    from test_fmu_state import crafted, parse_state
+
+    fmu, log = make3("CS")
+    to_step_mode(fmu)
+    state = fmu.getFMUState()
+    valid = bytes(fmu.serializeFMUState(state))
+    fmu.freeFMUState(state)
+    assert parse_state(valid).lifecycle == 1 << 4   # step mode, as the FMI 2.0 layer's stepComplete
+    log.clear()
+    with pytest.raises(FMICallException):
+        fmu.deserializeFMUState(crafted(valid, lifecycle=bit))
+    assert "the life-cycle state is not one of Co-Simulation" in log.text(), log.text()
+    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)   # the instance is as it was

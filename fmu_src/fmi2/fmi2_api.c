@@ -83,7 +83,7 @@ FMU_STATUS_MATCHES(fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal);
 /* FMI 2.0's words (FmuApi): the step-complete state, the error state, the FMU-state argument and
  * its capability flag, whether a refused set names the state */
 static const FmuApi FMI2 = {"the step-complete state", "the error state (call fmi2Reset or fmi2FreeInstance)",
-                            "FMUstate", "canGetAndSetFMUstate", false};
+                            "FMUstate", "canGetAndSetFMUstate", false, ANY_LIVE_STATE};
 
 /* ---- logging ---- */
 

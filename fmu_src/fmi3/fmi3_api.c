@@ -98,7 +98,7 @@ FMU_STATUS_MATCHES(fmi3OK, fmi3Warning, fmi3Discard, fmi3Error, fmi3Fatal);
 /* FMI 3.0's words (FmuApi): the step-complete state, the error state, the FMU-state argument and
  * its capability flag, whether a refused set names the state */
 static const FmuApi FMI3 = {"step mode", "the error state (call fmi3Reset or fmi3FreeInstance)",
-                            "FMUState", "canGetAndSetFMUState", true};
+                            "FMUState", "canGetAndSetFMUState", true, ANY_LIVE_STATE};
 
 static fmi3Status null_argument(FmuInstance *inst, const char *name) {
     fmu_given(inst, NULL, name);

@@ -47,6 +47,8 @@ typedef struct {
     const char *can_get_and_set;   /* the capability flag of the FMU-state calls */
     bool names_state_not_settable; /* a variable that cannot be set: name the state ("in event mode"),
                                     * or not ("in this state", FMI 2.0) */
+    unsigned life_cycle_states;    /* the FmuState bits of this version's state machines: an FMU state
+                                    * that names another one is refused (FMI 3.0 has no step failed) */
 } FmuApi;
 
 /* how much of the calculated variables is up to date */

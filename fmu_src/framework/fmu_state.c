@@ -143,8 +143,8 @@ static bool known_state(uint32_t s, const FmuInstance *inst) {
     const uint32_t own = !inst->co_simulation ? (FMU_EVENT_MODE | FMU_CONTINUOUS_TIME_MODE)
                          : (FMU_STEP_COMPLETE | FMU_STEP_FAILED | FMU_STEP_CANCELED |
                             (inst->co_simulation_event_mode ? FMU_EVENT_MODE : 0u));
-    /* exactly one bit, and one of ours */
-    return s != 0 && (s & (s - 1)) == 0 && (s & (common | own)) != 0;
+    /* exactly one bit, and one of ours in this FMI version */
+    return s != 0 && (s & (s - 1)) == 0 && (s & (common | own) & inst->api->life_cycle_states) != 0;
 }
 
 #define REFUSE(...)                                \
