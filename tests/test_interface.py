@@ -343,9 +343,15 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+# a guard against a hung build, not a speed limit: a fresh build of the four models (each with its
+# FMI 3.0 FMU and, when mingw-w64 is there, win64 binaries) takes about 75 s on a quiet 2-core
+# machine and more than three times that on a loaded one
+BUILD_TIMEOUT_SECONDS = 900
+
+
 def _build(tree: Path, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     out = subprocess.run([sys.executable, str(tree / "build.py")], cwd=tree, capture_output=True, text=True,
-                         timeout=180, env=env)
+                         timeout=BUILD_TIMEOUT_SECONDS, env=env)
     assert out.returncode == 0, f"build.py failed:\n{out.stdout}\n{out.stderr}"
     return out
 
