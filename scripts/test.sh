@@ -7,7 +7,8 @@
 # Fails when any test fails or when no test ran at all (pytest exit code 5, as every non-zero
 # exit code, stops the script: set -e). The Windows tests (tests/test_windows.py) fail here, not
 # skip, when mingw-w64 or wine is missing (CARTPOLE_REQUIRE_WINDOWS=1), and so does the
-# documentation test in headless Chromium (tests/test_documentation.py) without chromium.
+# documentation test in headless Chromium (tests/test_documentation.py) without chromium; so do the
+# tests of the outside FMI tools when ../shared/tools holds them (CARTPOLE_REQUIRE_TOOLS=1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 quick=0
@@ -18,6 +19,15 @@ fi
 bash scripts/setup.sh
 .venv/bin/python build.py
 export CARTPOLE_REQUIRE_WINDOWS=1 CARTPOLE_REQUIRE_CHROMIUM=1
+# the outside FMI tools (OMSimulator, the FMU Compliance Checker, fmusim) where a CI machine keeps
+# them: on PATH, and their tests (tests/outside_tools.py) then fail instead of skipping without them
+if [ -d ../shared/tools ]; then
+    for tool in ../shared/tools/*/; do
+        if [ -d "$tool/bin" ]; then tool="$tool/bin"; fi
+        PATH="$(cd "$tool" && pwd):$PATH"
+    done
+    export PATH CARTPOLE_REQUIRE_TOOLS=1
+fi
 .venv/bin/python -m pytest -ra "$@" tests
 if [ "$quick" -eq 1 ]; then
     echo "[test] --quick: release suite only; the sanitizer suite and the fuzzing: bash scripts/test-sanitize.sh"

@@ -363,10 +363,12 @@ def test_omsimulator_swings_up_and_holds(ssp_path, default_runs):
     # warning-free here too (OMSimulator prefixes its messages with "warning:" / "error:")
     complaints = [line for line in output.splitlines() if re.match(r"\s*(warning|error)\b", line, re.IGNORECASE)]
     assert complaints == [], output
-    assert r["plant.q2"][0] == math.pi and r["plant.qd2"][0] == 0.0
+    # the runner reads OMSimulator's CSV, which prints 12 significant digits (3.14159265359)
+    assert abs(r["plant.q2"][0] - math.pi) <= 5e-12 and r["plant.qd2"][0] == 0.0
     assert_swings_up_and_holds(r, catch_by=10.0, cart_limit=2.0, u_max=U_MAX, what="OMSimulator")
     # the same loop, so within a few steps of the FMPy master's catch (its master may order
-    # the transfers either way: Gauss-Seidel 3.73 s, Jacobi 3.80 s)
+    # the transfers either way: Gauss-Seidel 3.73 s, Jacobi 3.80 s); tests/test_omsimulator.py
+    # compares each loop with the Gauss-Seidel master's in full doubles
     caught = cosim.catch_time(r)
     assert 3.5 <= caught <= 4.0, f"OMSimulator caught at {caught} s; the FMPy master at " \
                                  f"{cosim.catch_time(default_runs['fmpy-gauss-seidel'])} s"
