@@ -44,15 +44,16 @@ def required() -> bool:
     return os.environ.get("CARTPOLE_REQUIRE_TOOLS") == "1"
 
 
-def find_tool(tool: str) -> str | None:
-    """The tool's executable: the first of its environment variables that is set (None when it
-    names no file), else its name on PATH."""
+def find_tool(tool: str) -> tuple[str | None, str]:
+    """(the tool's executable or None, where it was looked for): the first of its environment
+    variables that is set (None when it names no file), else its name on PATH."""
     variables, name, _ = TOOLS[tool]
     for variable in variables:
         explicit = os.environ.get(variable)
         if explicit:
-            return explicit if Path(explicit).is_file() else None
-    return shutil.which(name)
+            return (explicit if Path(explicit).is_file() else None), f"{variable}={explicit} names no file"
+    return shutil.which(name), (f"set {' or '.join(variables)} to its executable or put {name} on PATH "
+                                "(scripts/test.sh puts ../shared/tools/* on PATH when that folder exists)")
 
 
 def tool(tool_name: str) -> str:
@@ -60,11 +61,9 @@ def tool(tool_name: str) -> str:
     if SANITIZED:
         # the outside tools' own processes are not built with the sanitizers: they run the release build
         pytest.skip("the outside FMI tools run the release build's FMUs (dist/), not a sanitized one")
-    found = find_tool(tool_name)
+    found, looked = find_tool(tool_name)
     if found is None:
-        variables, name, what = TOOLS[tool_name]
-        message = (f"{what} not found: set {' or '.join(variables)} to its executable or put {name} on PATH "
-                   "(scripts/test.sh puts ../shared/tools/* on PATH when that folder exists)")
+        message = f"{TOOLS[tool_name][2]} not found: {looked}"
         if required():
             pytest.fail(message)
         pytest.skip(message)
@@ -173,8 +172,12 @@ def assert_close(result: dict[str, np.ndarray], reference, tolerance: float, wha
 # ---- the reference: FMPy -----------------------------------------------------------------------
 
 REFERENCE_RTOL = 1e-12       # CVODE's relative tolerance, FMPy's and the tool's, for Model Exchange
-ME_TOLERANCE = 1e-6          # two CVODEs at 1e-12 each, about 1e-7 apart on these models
+ME_TOLERANCE = 1e-6          # two CVODEs at 1e-12 each
 CS_TOLERANCE = 1e-9          # the same FMU stepping itself through the same communication points
+# each FMU alone from its defaults: the double pendulum falls chaotically, and by 3 s FMPy's CVODE
+# at 1e-12 is 7e-6 from its run at 1e-14 (qd3); by 2 s 3e-7, which leaves ME_TOLERANCE meaning
+STOP_TIME = 2.0
+INTERVAL = 0.01
 
 
 @functools.lru_cache(maxsize=None)

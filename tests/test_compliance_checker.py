@@ -13,7 +13,7 @@ import pytest
 
 import outside_tools as tools
 
-STOP_TIME = 2.0
+STOP_TIME = tools.STOP_TIME
 
 
 @pytest.mark.parametrize("fmu, kind", tools.fmu_cases(versions=("2.0",)))

@@ -13,16 +13,14 @@ import pytest
 
 import outside_tools as tools
 
-STOP_TIME = 3.0
-INTERVAL = 0.01
 
 
 def run_fmusim(fmu: tools.Fmu, kind: str, work) -> dict[str, np.ndarray]:
     """fmusim's run of the FMU from its defaults, its FMU log on; asserts rc 0 and that every message
     is OK."""
     result = work / f"{fmu.id}-{kind}.csv"
-    command = [tools.tool("fmusim"), "--interface-type", kind, "--stop-time", repr(STOP_TIME),
-               "--output-interval", repr(INTERVAL), "--output-file", str(result), "--logging-on"]
+    command = [tools.tool("fmusim"), "--interface-type", kind, "--stop-time", repr(tools.STOP_TIME),
+               "--output-interval", repr(tools.INTERVAL), "--output-file", str(result), "--logging-on"]
     if kind == "me":
         command += ["--solver", "cvode", "--tolerance", repr(tools.REFERENCE_RTOL)]
     done = subprocess.run(command + [str(fmu.path)], capture_output=True, text=True, timeout=300)
@@ -37,8 +35,8 @@ def run_fmusim(fmu: tools.Fmu, kind: str, work) -> dict[str, np.ndarray]:
 @pytest.mark.parametrize("fmu, kind", tools.fmu_cases())
 def test_fmusim_matches_fmpy(fmu, kind, tmp_path):
     result = run_fmusim(fmu, kind, tmp_path)
-    assert result["time"][-1] == pytest.approx(STOP_TIME, abs=1e-9)
-    reference = tools.fmpy_run(fmu.path, kind, STOP_TIME, INTERVAL)
+    assert result["time"][-1] == pytest.approx(tools.STOP_TIME, abs=1e-9)
+    reference = tools.fmpy_run(fmu.path, kind, tools.STOP_TIME, tools.INTERVAL)
     tools.assert_close(result, reference, tools.CS_TOLERANCE if kind == "cs" else tools.ME_TOLERANCE,
                        f"fmusim {kind} of {fmu.path}")
 

@@ -6,12 +6,13 @@ an error from OMSimulator. OMSimulator is found as tests/outside_tools.py says.
 
 On the command line OMSimulator simulates 1 s unless --stopTime says otherwise (the SSD's
 DefaultExperiment does not count there), and it hands its relative tolerance (1e-4 unless
---tolerance says otherwise) to each FMU's fmi2SetupExperiment, which the plants' Co-Simulation
-integrator then uses in place of its rtol parameter (1e-12): the loop runs here pass the plants'
-own 1e-12, as FMPy's master, passing none, leaves it."""
+--tolerance says otherwise) to each FMI 2.0 FMU's fmi2SetupExperiment, which the plants'
+Co-Simulation integrator then uses in place of its rtol parameter (1e-12), as FMI 2.0 says it
+should: every run here passes the plants' own 1e-12, which FMPy, passing no tolerance, leaves them."""
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 from pathlib import Path
@@ -24,11 +25,12 @@ import cosim_support  # noqa: F401  (examples/, examples/cosim/ and tools/ on th
 import cosim  # noqa: E402  examples/cosim.py
 from ssp import load_ssp  # noqa: E402  tools/ssp.py
 
-STOP_TIME = 3.0             # each FMU alone
-INTERVAL = 0.01
 LOOP_RTOL = 1e-12           # the plants' default rtol
-# equal to the 12 significant digits of OMSimulator's CSV: within half a unit of the 12th
-SAME_TO_12_DIGITS = 5e-12
+
+
+def half_unit_of_12th_digit(value: float) -> float:
+    """Within this of `value` is equal to the 12 significant digits OMSimulator's CSV prints."""
+    return 0.5 * 10.0 ** (math.floor(math.log10(abs(value))) - 11)
 
 
 def run_omsimulator(target: Path, work: Path, *options: str) -> dict[str, np.ndarray]:
@@ -50,15 +52,13 @@ def run_omsimulator(target: Path, work: Path, *options: str) -> dict[str, np.nda
 
 @pytest.mark.parametrize("fmu, kind", tools.fmu_cases())
 def test_omsimulator_runs_each_fmu_as_fmpy_does(fmu, kind, tmp_path):
-    options = [f"--mode={kind}", f"--stopTime={STOP_TIME!r}", f"--intervals={round(STOP_TIME / INTERVAL)}",
-               f"--stepSize={INTERVAL!r}"]
-    if kind == "me":
-        options.append(f"--tolerance={tools.REFERENCE_RTOL!r}")
+    intervals = round(tools.STOP_TIME / tools.INTERVAL)
+    options = [f"--mode={kind}", f"--stopTime={tools.STOP_TIME!r}", f"--intervals={intervals}",
+               f"--stepSize={tools.INTERVAL!r}", f"--tolerance={tools.REFERENCE_RTOL!r}"]
     raw = run_omsimulator(fmu.path, tmp_path, *options)
-    # OMSimulator names a lone FMU's variables <model>.root.<variable>
-    result = {"time": raw["time"], **{name.split(".")[-1]: values for name, values in raw.items()
-                                       if name.startswith(f"{fmu.identifier}.root.")}}
-    reference = tools.fmpy_run(fmu.path, kind, STOP_TIME, INTERVAL)
+    # OMSimulator names a lone FMU's variables as its model description does
+    result = raw
+    reference = tools.fmpy_run(fmu.path, kind, tools.STOP_TIME, tools.INTERVAL)
     tools.assert_close(result, reference, tools.CS_TOLERANCE if kind == "cs" else tools.ME_TOLERANCE,
                        f"OMSimulator {kind} of {fmu.path}")
 
@@ -99,5 +99,5 @@ def test_omsimulator_runs_each_loop_as_the_fmpy_master_does(ssp, tmp_path):
     assert caught is not None and caught == pytest.approx(expected, abs=1e-9), \
         f"{ssp.name}: OMSimulator's loop caught at {caught} s, the FMPy master's at {expected} s"
     reach, expected_reach = np.max(np.abs(result["plant.q1"])), np.max(np.abs(reference["plant.q1"]))
-    assert abs(reach - expected_reach) <= SAME_TO_12_DIGITS * expected_reach, \
+    assert abs(reach - expected_reach) <= half_unit_of_12th_digit(expected_reach), \
         f"{ssp.name}: max |q1| {reach!r} m in OMSimulator, {expected_reach!r} m in the FMPy master"
