@@ -11,7 +11,9 @@ CARTPOLE_REQUIRE_TOOLS=1 (scripts/test.sh sets it when it finds the tools and pu
 then the tests fail.
 
 The FMUs are whatever dist/ holds: FMI 2.0 in dist/*.fmu, FMI 3.0 in dist/fmi3/*.fmu, each with the
-interfaces its model description declares, so an FMU added to the build is covered as it appears."""
+interfaces its model description declares, so an FMU added to the build is covered as it appears.
+Under scripts/test-sanitize.sh (CARTPOLE_DIST=dist/sanitize) the tools run the sanitized FMUs: the
+ASan runtime it preloads reaches the tools' processes too, and a report from one fails the run."""
 
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ import pytest
 import scipy.io
 from fmpy import read_model_description, simulate_fmu
 
-from conftest import DIST, SANITIZED, _ensure_built
+from conftest import DIST, _ensure_built
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -58,9 +60,6 @@ def find_tool(tool: str) -> tuple[str | None, str]:
 
 def tool(tool_name: str) -> str:
     """The tool's executable, or the test skips (fails when required()) saying what is missing."""
-    if SANITIZED:
-        # the outside tools' own processes are not built with the sanitizers: they run the release build
-        pytest.skip("the outside FMI tools run the release build's FMUs (dist/), not a sanitized one")
     found, looked = find_tool(tool_name)
     if found is None:
         message = f"{TOOLS[tool_name][2]} not found: {looked}"
@@ -97,7 +96,7 @@ def _fmus_in(folder: Path, version: str) -> list[Fmu]:
 @functools.lru_cache(maxsize=None)
 def dist_fmus() -> tuple[Fmu, ...]:
     """Every FMU of dist/ (built first when dist/ has none): FMI 2.0, then FMI 3.0."""
-    if not SANITIZED and not any(DIST.glob("*.fmu")):
+    if not any(DIST.glob("*.fmu")):
         _ensure_built()
     return tuple(_fmus_in(DIST, "2.0") + _fmus_in(DIST / "fmi3", "3.0"))
 
