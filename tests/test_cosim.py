@@ -23,6 +23,7 @@ import cosim  # noqa: E402  examples/cosim.py
 import ecos_runner  # noqa: E402
 import libcosim_runner  # noqa: E402
 import omsimulator_runner  # noqa: E402
+import outside_tools  # noqa: E402  (tests/outside_tools.py: finding OMSimulator)
 import ssp as sspmod  # noqa: E402  tools/ssp.py
 import ssp_writer  # noqa: E402  tools/ssp_writer.py
 from loops import CARTPOLE_LOOP  # noqa: E402  tools/loops.py
@@ -355,11 +356,10 @@ def test_omsimulator_missing_is_said_clearly(ssp_path):
     assert "OMSimulator not found: set OMSIMULATOR or put OMSimulator on PATH" in done.stderr
 
 
-@pytest.mark.skipif(omsimulator_runner.find_omsimulator() is None,
-                    reason="OMSimulator is not installed (set OMSIMULATOR or put OMSimulator on PATH; the omsimulator "
-                           "PyPI package downloads its binaries from OpenModelica's server when it builds)")
 def test_omsimulator_swings_up_and_holds(ssp_path, default_runs):
-    r, output = omsimulator_runner.run_omsimulator(ssp_path, 12.0)
+    # found as tests/outside_tools.py says (skipped without it, failed where it is required); the
+    # omsimulator PyPI package downloads its binaries from OpenModelica's server when it builds
+    r, output = omsimulator_runner.run_omsimulator(ssp_path, 12.0, executable=outside_tools.tool("omsimulator"))
     # warning-free here too (OMSimulator prefixes its messages with "warning:" / "error:")
     complaints = [line for line in output.splitlines() if re.match(r"\s*(warning|error)\b", line, re.IGNORECASE)]
     assert complaints == [], output
