@@ -21,7 +21,9 @@ tools/portability.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64
 (cross-compiled when x86_64-w64-mingw32-gcc is installed, or required by --platform win64).
 The XML lists what a source build compiles, with ode_cvode_unavailable.c standing in for
 CVODE; the binaries are compiled with ode_cvode.c in its place (portability.binary_sources).
-Then each closed loop of tools/loops.py becomes dist/<name>.ssp (tools/ssp_writer.py).
+Then each closed loop of tools/loops.py becomes dist/<name>.ssp (tools/ssp_writer.py), and that
+SSP one Co-Simulation FMU, dist/<name>.fmu (the container of fmu-manipulation-toolbox:
+tools/container_fmu.py).
 
 This file says what is built (MODELS, the loops) and reads the command line; the steps are in
 tools/, and each receives one BuildConfig (tools/buildconfig.py): the models, the folders, the
@@ -38,6 +40,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / "tools"))
 import codegen  # noqa: E402
+import container_fmu  # noqa: E402  (each loop as one FMU: tools/container_fmu.py)
 import cross  # noqa: E402  (mingw-w64, the SUNDIALS cross build: tools/cross.py)
 import fmu_build  # noqa: E402  (compile, check and package one model: tools/fmu_build.py)
 import hardening  # noqa: E402  (--sanitize, fuzz, the C driver: tools/hardening.py)
@@ -101,6 +104,8 @@ def build_all(config: BuildConfig, targets: list[portability.Platform]) -> None:
         fmu_build.write_fmu(config, model, parsed, binary, sources, gen_dir, extra=extra)
     for loop in config.loops:
         config.say(f"closed loop: packaged {config.shown(ssp_writer.build_ssp(loop, config.dist))}")
+        container = container_fmu.build_container(loop, config.dist, config.build_dir / "container")
+        config.say(f"closed loop: packaged {config.shown(container)} (one FMU)")
     fmu_build.build_test_library(config)
     hardening.build_driver(config)
 

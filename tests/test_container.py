@@ -1,0 +1,284 @@
+"""Each closed loop as one FMU: dist/CartPoleLoop.fmu and dist/CartDoublePoleLoop.fmu, the
+container of fmu-manipulation-toolbox built from the loop's SSP (tools/container_fmu.py).
+
+Against the SSP's own text (read here with ElementTree, not with tools/ssp.py): the container's
+parameters and their start values, its outputs (the plant's states, the controller's outputs).
+Against the FMPy master of the SSP (examples/cosim.py) with the container's coupling (Jacobi:
+every FMU steps from the values of the previous communication point): the same trajectory to
+1e-9, from the SSP's start values and with a parameter changed on the container. Then the
+container alone in three importers that take one FMU: FMPy's simulate_fmu, fmusim and
+OMSimulator, each swinging the pole up from hanging with the master's catch time (+-1
+communication step), and the FMU Compliance Checker with no warning and no error of its own.
+
+The outside tools (fmusim, OMSimulator, fmuCheck.linux64) are found through $FMUSIM,
+$OMSIMULATOR, $FMUCHECK or on PATH; a test skips, saying so, when its tool is absent, and fails
+instead when CARTPOLE_REQUIRE_OUTSIDE_TOOLS=1 (CI, which has them).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+
+from conftest import DIST, ROOT
+
+sys.path.insert(0, str(ROOT / "examples"))
+import container_fmu  # noqa: E402  tools/container_fmu.py
+import cosim  # noqa: E402  examples/cosim.py
+import ssp_writer  # noqa: E402  tools/ssp_writer.py
+from buildconfig import BuildError  # noqa: E402
+from loops import CARTPOLE_LOOP, DOUBLE_POLE_LOOP, LOOPS  # noqa: E402  tools/loops.py
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+STEP = 0.01
+STOP = 12.0
+U_MAX = 20.0
+# what the container's runtime logs at every instantiation (docs/container.md says why each is harmless)
+RUNTIME_MESSAGES = [(1, "FMUContainer 'V2.0'"), (3, "Solver configure...."),
+                    (1, "Container use PARALLEL mode with MONO thread.")]
+
+
+# ---- fixtures -------------------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def containers(fmu_path, tmp_path_factory) -> dict[str, Path]:
+    """Every loop's SSP and container, built afresh from dist/*.fmu."""
+    work = tmp_path_factory.mktemp("container")
+    built = {}
+    for loop in LOOPS:
+        ssp_writer.build_ssp(loop, DIST)
+        built[loop.name] = container_fmu.build_container(loop, DIST, work)
+    return built
+
+
+@pytest.fixture(scope="session")
+def masters(containers):
+    """The FMPy master of each loop's SSP."""
+    made = {name: cosim.FmpyMaster(DIST / f"{name}.ssp") for name in containers}
+    yield made
+    for master in made.values():
+        master.close()
+
+
+@pytest.fixture(scope="session")
+def jacobi_runs(masters) -> dict[str, np.ndarray]:
+    """Each loop on the FMPy master with the container's coupling, from the SSP's start values."""
+    return {name: master.run(STOP, STEP, coupling="jacobi") for name, master in masters.items()}
+
+
+def outside_tool(variable: str, name: str) -> str:
+    """The tool's executable: $variable, else `name` on PATH; skips (fails under
+    CARTPOLE_REQUIRE_OUTSIDE_TOOLS=1) when there is none."""
+    explicit = os.environ.get(variable)
+    found = explicit if explicit and Path(explicit).is_file() else shutil.which(name)
+    if found is None:
+        message = f"{name} is not installed (set {variable} or put {name} on PATH)"
+        if os.environ.get("CARTPOLE_REQUIRE_OUTSIDE_TOOLS") == "1":
+            pytest.fail(message + "; CARTPOLE_REQUIRE_OUTSIDE_TOOLS=1 requires it")
+        pytest.skip(message)
+    return found
+
+
+# ---- the SSP, read here -------------------------------------------------------------------
+
+def ssp_bindings(ssp: Path) -> dict[str, dict[str, float]]:
+    """component -> {parameter: value} of the SSP's parameter bindings."""
+    with zipfile.ZipFile(ssp) as z:
+        root = ElementTree.fromstring(z.read("SystemStructure.ssd"))
+    return {c.get("name"): {p.get("name"): float(p.find("ssv:Real", NS).get("value"))
+                            for p in c.iterfind("ssd:ParameterBindings//ssv:Parameter", NS)}
+            for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS)}
+
+
+def variables(fmu: Path) -> dict:
+    return {v.name: v for v in read_model_description(str(fmu)).modelVariables}
+
+
+@pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
+def test_parameters_are_the_ssps_bindings(containers, loop):
+    """Every bound parameter is one of the container's, with the SSP's value as its start value;
+    a name bound to both FMUs with one value is one parameter."""
+    bindings = ssp_bindings(DIST / loop.archive)
+    expected = {**bindings["controller"], **bindings["plant"]}
+    assert all(bindings["controller"][n] == bindings["plant"][n] for n in set(bindings["controller"]) &
+               set(bindings["plant"])), "this loop's SSP binds a shared name to two values"
+    found = {name: v for name, v in variables(containers[loop.name]).items() if v.causality == "parameter"}
+    assert set(found) == set(expected)
+    for name, value in expected.items():
+        assert float(found[name].start) == value, name
+    if loop is CARTPOLE_LOOP:   # hanging straight down, exactly
+        assert float(found["q2_start"].start) == math.pi
+
+
+@pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
+def test_outputs_are_the_plants_states_and_the_controllers_outputs(containers, loop):
+    plant = read_model_description(str(DIST / f"{loop.plant}.fmu"))
+    states = [d.variable.derivative.name for d in plant.derivatives]
+    controller = [v.name for v in read_model_description(str(DIST / f"{loop.controller}.fmu")).modelVariables
+                  if v.causality == "output"]
+    assert "tau1" in controller and {"q1", "q2", "qd1", "qd2"} <= set(states)
+    found = [v for v in variables(containers[loop.name]).values() if v.causality == "output"]
+    assert [v.name for v in found] == states + controller
+    # calculated by the embedded FMUs at initialization: no start value copied from the plant's XML
+    assert all(v.initial == "calculated" and v.start is None for v in found)
+
+
+@pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
+def test_container_is_reproducible(containers, loop, tmp_path):
+    again = container_fmu.build_container(loop, DIST, tmp_path)
+    assert again == containers[loop.name] and again.read_bytes() == containers[loop.name].read_bytes()
+    md = read_model_description(str(again))
+    assert md.coSimulation.modelIdentifier == loop.name and md.defaultExperiment.stepSize == STEP
+    with zipfile.ZipFile(again) as z:
+        assert {i.date_time for i in z.infolist()} == {(2020, 1, 1, 0, 0, 0)}
+        assert b"BSD" in z.read(container_fmu.LICENSE_MEMBER) or b"Redistribution" in z.read(
+            container_fmu.LICENSE_MEMBER)
+
+
+def test_a_missing_toolbox_is_said_clearly(monkeypatch):
+    monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox.version", None)
+    with pytest.raises(BuildError, match=r"fmu_manipulation_toolbox is not installed: pip install -r "
+                                         r"requirements.txt"):
+        container_fmu.toolbox_version()
+
+
+# ---- the container against the master of its SSP ------------------------------------------
+
+def state_names(result: np.ndarray) -> list[str]:
+    return [n.split(".", 1)[1] for n in result.dtype.names if re.fullmatch(r"plant\.qd?\d", n)]
+
+
+def assert_same_trajectory(master_run: np.ndarray, container_run: np.ndarray, what: str):
+    assert len(container_run) == len(master_run)
+    assert np.max(np.abs(container_run["time"] - master_run["time"])) <= 1e-9
+    for name in state_names(master_run):
+        gap = np.max(np.abs(container_run[name] - master_run[f"plant.{name}"]))
+        assert gap <= 1e-9, f"{what}: {name} differs from the FMPy master (jacobi) by {gap:.3g}"
+    gap = np.max(np.abs(container_run["tau1"] - master_run["controller.tau1"]))
+    assert gap <= 1e-9, f"{what}: tau1 differs from the FMPy master (jacobi) by {gap:.3g}"
+
+
+def simulate(fmu: Path, start_values: dict | None = None, logger=None) -> np.ndarray:
+    md = read_model_description(str(fmu))
+    outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+    return simulate_fmu(str(fmu), stop_time=STOP, output_interval=STEP, output=outputs,
+                        start_values=start_values or {}, logger=logger)
+
+
+@pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
+def test_fmpy_runs_the_loop_of_the_ssp(containers, jacobi_runs, loop):
+    """simulate_fmu on the container alone: the master's trajectory (jacobi), its catch time."""
+    r, m = simulate(containers[loop.name]), jacobi_runs[loop.name]
+    assert_same_trajectory(m, r, f"{loop.name} in FMPy")
+    caught, expected = cosim.catch_time(r, prefix=""), cosim.catch_time(m)
+    assert caught is not None and expected is not None
+    assert abs(caught - expected) <= STEP + 1e-9, f"{loop.name}: caught at {caught} s, the master at {expected} s"
+
+
+def test_the_cart_pole_swings_up_from_hanging(containers):
+    r = simulate(containers[CARTPOLE_LOOP.name])
+    assert r["q2"][0] == math.pi and r["qd2"][0] == 0.0 and r["q1"][0] == 0.0
+    caught = cosim.catch_time(r, prefix="")
+    assert caught is not None and caught < 10.0 and STOP - caught >= 2.0
+    assert np.ptp(r["q2"]) > math.pi / 2          # it pumped: more than a quarter turn
+    assert np.max(np.abs(r["tau1"])) <= U_MAX and np.max(np.abs(r["q1"])) < 2.0
+    assert np.all(r["mode"][r["time"] >= caught] == 1)
+
+
+def test_a_shared_parameter_sets_both_fmus(containers, masters):
+    """m1 of the container is the plant's cart mass and the controller's model of it: the
+    container with m1 = 2 runs the master's loop with plant.m1 = controller.m1 = 2."""
+    r = simulate(containers[CARTPOLE_LOOP.name], {"m1": 2.0, "u_max": 15.0})
+    m = masters[CARTPOLE_LOOP.name].run(STOP, STEP, coupling="jacobi",
+                                        start_values={"plant.m1": 2.0, "controller.m1": 2.0,
+                                                      "controller.u_max": 15.0})
+    assert_same_trajectory(m, r, "m1 = 2, u_max = 15")
+    assert np.max(np.abs(r["tau1"])) <= 15.0
+    only_plant = masters[CARTPOLE_LOOP.name].run(STOP, STEP, coupling="jacobi", start_values={"plant.m1": 2.0})
+    assert np.max(np.abs(only_plant["plant.q2"] - r["q2"])) > 1e-3   # the controller's m1 did change
+
+
+def test_the_runtime_logs_three_known_messages_and_nothing_else(containers):
+    """At instantiation the container's runtime logs its version, an error-level trace of its
+    Model Exchange solver and its scheduling mode (docs/container.md); every call still succeeds
+    (simulate_fmu raises on any other status) and nothing more is logged over the run."""
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append((status, message.decode()))
+
+    r = simulate(containers[CARTPOLE_LOOP.name], logger=logger)
+    assert r["time"][-1] == pytest.approx(STOP)
+    assert messages == RUNTIME_MESSAGES
+
+
+# ---- the container in the importers that take one FMU -------------------------------------
+
+def read_csv(path: Path) -> np.ndarray:
+    """A result CSV as a structured array of floats; a column that repeats (OMSimulator's time)
+    is kept once, a time that repeats (OMSimulator writes each point before and after the step)
+    keeps its last row."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header = [name.strip() for name in rows[0]]
+    keep = [i for i, name in enumerate(header) if name not in header[:i]]
+    data = np.array([[float(row[i]) for i in keep] for row in rows[1:] if row])
+    last = np.r_[data[1:, 0] != data[:-1, 0], True]
+    return np.rec.fromarrays(data[last].T, names=[header[i] for i in keep])
+
+
+def assert_catches_as_the_master(r: np.ndarray, jacobi_runs, what: str):
+    expected = cosim.catch_time(jacobi_runs[CARTPOLE_LOOP.name])
+    assert r["q2"][0] == pytest.approx(math.pi, abs=1e-11), f"{what}: does not start hanging"
+    assert r["time"][-1] == pytest.approx(STOP) and len(r) == round(STOP / STEP) + 1
+    caught = cosim.catch_time(r, prefix="")
+    assert caught is not None and abs(caught - expected) <= STEP + 1e-9, \
+        f"{what}: caught at {caught} s, the FMPy master (jacobi) at {expected} s"
+
+
+def test_fmusim_swings_up(containers, jacobi_runs, tmp_path):
+    fmusim = outside_tool("FMUSIM", "fmusim")
+    out = tmp_path / "fmusim.csv"
+    done = subprocess.run([fmusim, "--interface-type", "cs", "--output-interval", str(STEP), "--stop-time",
+                           str(STOP), "--output-file", str(out), str(containers[CARTPOLE_LOOP.name])],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert_catches_as_the_master(read_csv(out), jacobi_runs, "fmusim")
+
+
+def test_omsimulator_swings_up(containers, jacobi_runs, tmp_path):
+    oms = outside_tool("OMSIMULATOR", "OMSimulator")
+    out = tmp_path / "oms.csv"
+    done = subprocess.run([oms, "--mode=cs", f"--stopTime={STOP}", f"--intervals={round(STOP / STEP)}",
+                           f"--resultFile={out}", f"--tempDir={tmp_path}", str(containers[CARTPOLE_LOOP.name])],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    # the only complaints are the runtime's known messages, which OMSimulator passes on
+    complaints = [line for line in done.stdout.splitlines() if re.match(r"\s*(warning|error):", line)]
+    assert all(any(text in line for _, text in RUNTIME_MESSAGES) for line in complaints), done.stdout
+    assert_catches_as_the_master(read_csv(out), jacobi_runs, "OMSimulator")
+
+
+@pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
+def test_compliance_checker_finds_nothing(containers, loop, tmp_path):
+    checker = outside_tool("FMUCHECK", "fmuCheck.linux64")
+    done = subprocess.run([checker, "-k", "cs", "-h", str(STEP), "-s", str(STOP), "-o", str(tmp_path / "out.csv"),
+                           str(containers[loop.name])], capture_output=True, text=True, timeout=300)
+    text = done.stdout + done.stderr
+    assert "Simulation finished successfully" in text, text
+    assert re.search(r"Checker reported:\s*0 Warning\(s\)\s*0 Error\(s\)", text), text
+    # what the FMU itself reported: the runtime's three messages of every instantiation
+    assert re.search(r"FMU reported:\s*3 warning\(s\) and error\(s\)", text), text
