@@ -134,14 +134,23 @@ def test_outputs_are_the_plants_states_and_the_controllers_outputs(containers, l
     assert [v.name for v in found] == states + controller
     # calculated by the embedded FMUs at initialization: no start value copied from the plant's XML
     assert all(v.initial == "calculated" and v.start is None for v in found)
+    # in the units of what they carry (and the parameters too)
+    embedded = {**variables(DIST / f"{loop.controller}.fmu"), **variables(DIST / f"{loop.plant}.fmu")}
+    for v in variables(containers[loop.name]).values():
+        if v.causality in ("output", "parameter") and v.type == "Real":
+            assert v.unit == embedded[v.name].unit and v.unit, v.name
 
 
 @pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
 def test_container_is_reproducible(containers, loop, tmp_path):
-    again = container_fmu.build_container(loop, DIST, tmp_path)
-    assert again == containers[loop.name] and again.read_bytes() == containers[loop.name].read_bytes()
+    """Built again elsewhere, from the same SSP: the same bytes."""
+    elsewhere = tmp_path / "dist"
+    elsewhere.mkdir()
+    shutil.copyfile(DIST / loop.archive, elsewhere / loop.archive)
+    again = container_fmu.build_container(loop, elsewhere, tmp_path / "work")
+    assert again == elsewhere / f"{loop.name}.fmu" and again.read_bytes() == containers[loop.name].read_bytes()
     md = read_model_description(str(again))
-    assert md.coSimulation.modelIdentifier == loop.name and md.defaultExperiment.stepSize == STEP
+    assert md.coSimulation.modelIdentifier == loop.name and float(md.defaultExperiment.stepSize) == STEP
     with zipfile.ZipFile(again) as z:
         assert {i.date_time for i in z.infolist()} == {(2020, 1, 1, 0, 0, 0)}
         assert b"BSD" in z.read(container_fmu.LICENSE_MEMBER) or b"Redistribution" in z.read(

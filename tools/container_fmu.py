@@ -13,7 +13,8 @@ gets its container with nothing written by hand:
   controller.fmu: the container's messages and local variables say plant.q1, controller.tau1);
 - a link for every connection of the SSP;
 - outputs: the plant's continuous states (its <Derivatives>) and every output of the controller
-  (the force tau1 first), under their own names; the plant's other outputs are dropped, saying so;
+  (in its order: the force tau1 first), under their own names; the plant's other outputs (E, the
+  tips) are dropped by name (the toolbox's "drop" rule), which also keeps its build warning-free;
 - parameters: every parameter the SSP binds, with the SSP's value as the container's start value
   (the toolbox's own SSP import drops them). A name bound to both FMUs with one value (m1, l, g
   ...: the plant and the plant the controller is designed for) is one parameter of the container
@@ -26,9 +27,10 @@ The toolbox stamps the clock's date, a random GUID, the user's name and a licens
 `reproducible` replaces them (the date of tools/provenance.py, a GUID derived from the rest of
 the archive, no author or license: the embedded FMUs declare none), writes the description of
 the SSP's system, adds the license of the toolbox's runtime (BSD-2-Clause), and packs the archive with
-tools/archive.py, so two builds of the same SSP give the same bytes. It also declares the
-container's outputs `initial="calculated"`: their values come from the embedded FMUs at
-initialization, not from the start values the toolbox copies from the plant's XML (q2 = 0.1).
+tools/archive.py, so two builds of the same SSP give the same bytes. It also gives the container's
+variables the units of what they carry (the toolbox copies none) and declares its outputs
+`initial="calculated"`: their values come from the embedded FMUs at initialization, not from the
+start values the toolbox copies from the plant's XML (q2 = 0.1).
 
     build_container(loop, dist_dir, work_dir) -> dist_dir / f"{loop.name}.fmu"
 
@@ -44,8 +46,10 @@ import logging
 import re
 import shutil
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
+from zipfile import ZipFile
 
 import provenance
 from archive import read_entries, write_zip
@@ -175,28 +179,84 @@ def run_toolbox(json_file: Path, work: Path) -> Path:
 
 
 def _system_description(ssp: Path) -> str:
-    from zipfile import ZipFile
-
     with ZipFile(ssp) as z:
         system = ElementTree.fromstring(z.read("SystemStructure.ssd")).find(
             "{http://ssp-standard.org/SSP1/SystemStructureDescription}System")
     return system.get("description") or system.get("name")
 
 
-def model_description(xml: bytes, description: str, guid: str, stop_time: float | None) -> bytes:
+@dataclass
+class Details:
+    """What the container's model description says beyond the toolbox's (module docstring)."""
+    description: str                             # the SSP system's
+    stop_time: float | None                      # the SSP's default experiment
+    units: dict[str, str]                        # container variable -> unit of what it carries
+    unit_definitions: list[ElementTree.Element]  # <Unit> of the embedded FMUs, by name, first seen
+
+    def key(self) -> bytes:
+        units = sorted(self.units.items())
+        return f"{self.description}\0{self.stop_time!r}\0{units!r}".encode()
+
+
+def embedded_units(fmu: Path) -> tuple[dict[str, str], list[ElementTree.Element]]:
+    """The FMU's variables' units (Real unit, or its declared type's) and its <Unit> definitions."""
+    with ZipFile(fmu) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    declared = {t.get("name"): t.find("Real").get("unit") for t in root.iterfind("TypeDefinitions/SimpleType")
+                if t.find("Real") is not None and t.find("Real").get("unit")}
+    units = {}
+    for variable in root.iterfind("ModelVariables/ScalarVariable"):
+        real = variable.find("Real")
+        if real is not None and (real.get("unit") or real.get("declaredType") in declared):
+            units[variable.get("name")] = real.get("unit") or declared[real.get("declaredType")]
+    definitions = list(root.iterfind("UnitDefinitions/Unit"))
+    for definition in definitions:
+        definition.tail = None   # the embedded XML's indentation
+    return units, definitions
+
+
+def details(description: SystemDescription, data: dict, work: Path) -> Details:
+    """The Details of the container of `data` (assembly's), from the SSP and its FMUs in `work`."""
+    units, definitions = {}, {}
+    for component in description.components:
+        own, defined = embedded_units(work / f"{component}.fmu")
+        units[f"{component}.fmu"] = own
+        for unit in defined:
+            definitions.setdefault(unit.get("name"), unit)
+    carried = {}
+    for fmu, port, exposed in data["output"]:
+        carried[exposed] = units[fmu].get(port)
+    for exposed, fmu, port in data["input"]:
+        carried.setdefault(exposed, units[fmu].get(port))
+    for fmu, port, _, _ in data["link"]:          # the locals of the links: <component>.<port>
+        carried[f"{fmu[:-len('.fmu')]}.{port}"] = units[fmu].get(port)
+    carried = {name: unit for name, unit in carried.items() if unit}
+    used = set(carried.values())
+    return Details(_system_description(description.path), description.stop_time, carried,
+                   [definition for name, definition in definitions.items() if name in used])
+
+
+def model_description(xml: bytes, guid: str, details: Details) -> bytes:
     """The toolbox's model description with the date of tools/provenance.py, `guid`, no author,
-    license or copyright, `description`, the SSP's stop time, and the container's outputs declared calculated (module
-    docstring)."""
+    license or copyright, the SSP's description and stop time, the units of the embedded FMUs, and
+    the container's outputs declared calculated (module docstring)."""
     root = ElementTree.fromstring(xml)
     root.set("guid", guid)
-    root.set("description", description)
+    root.set("description", details.description)
     for attribute in ("author", "license", "copyright"):   # the toolbox's own: the user's name, "Proprietary"
         root.attrib.pop(attribute, None)
     root.set("generationDateAndTime", provenance.generation_date())
     experiment = root.find("DefaultExperiment")
-    if stop_time is not None and experiment is not None:
-        experiment.set("stopTime", repr(stop_time))
+    if details.stop_time is not None and experiment is not None:
+        experiment.set("stopTime", repr(details.stop_time))
+    if details.unit_definitions:   # FMI 2.0: after <CoSimulation>, before <LogCategories>
+        definitions = ElementTree.Element("UnitDefinitions")
+        definitions.extend(details.unit_definitions)
+        root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
     for variable in root.iterfind("ModelVariables/ScalarVariable"):
+        real = variable.find("Real")
+        if real is not None and variable.get("name") in details.units:
+            real.set("unit", details.units[variable.get("name")])
         if variable.get("causality") in ("output", "local") and variable.get("variability") != "constant":
             variable.set("initial", "calculated")
             for value in variable:
@@ -204,7 +264,7 @@ def model_description(xml: bytes, description: str, guid: str, stop_time: float 
     return ElementTree.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def reproducible(fmu: Path, out: Path, description: str, stop_time: float | None) -> Path:
+def reproducible(fmu: Path, out: Path, details: Details) -> Path:
     """`fmu` packed again as `out`, reproducibly (module docstring)."""
     from fmu_manipulation_toolbox import __file__ as toolbox_init
 
@@ -215,9 +275,9 @@ def reproducible(fmu: Path, out: Path, description: str, stop_time: float | None
     for name, data in entries:
         if name != "modelDescription.xml":
             digest.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
-    digest.update(f"{description}\0{stop_time!r}".encode())
+    digest.update(details.key())
     guid = "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=4)) + "}"
-    entries = [(name, model_description(data, description, guid, stop_time) if name == "modelDescription.xml" else data)
+    entries = [(name, model_description(data, guid, details) if name == "modelDescription.xml" else data)
                for name, data in entries]
     return write_zip(out, entries)
 
@@ -235,10 +295,10 @@ def build_container(loop, dist_dir: Path | str, work_dir: Path | str) -> Path:
         for component in description.components.values():
             shutil.copyfile(component.fmu, work / f"{component.name}.fmu")
         data = assembly(description, plant, controller)
-        stop_time = description.stop_time
+        stamped = details(description, data, work)
     finally:
         description.close()
     json_file = work / f"{loop.name}.json"
     json_file.write_text(json.dumps(data, indent=2) + "\n")
     built = run_toolbox(json_file, work)
-    return reproducible(built, dist / f"{loop.name}.fmu", _system_description(ssp), stop_time)
+    return reproducible(built, dist / f"{loop.name}.fmu", stamped)
