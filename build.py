@@ -104,8 +104,10 @@ def build_all(config: BuildConfig, targets: list[portability.Platform]) -> None:
         fmu_build.write_fmu(config, model, parsed, binary, sources, gen_dir, extra=extra)
     for loop in config.loops:
         config.say(f"closed loop: packaged {config.shown(ssp_writer.build_ssp(loop, config.dist))}")
-        container = container_fmu.build_container(loop, config.dist, config.build_dir / "container")
-        config.say(f"closed loop: packaged {config.shown(container)} (one FMU)")
+        work = config.build_dir / "container"
+        fresh = container_fmu.up_to_date(loop, config.dist, work)
+        container = container_fmu.build_container(loop, config.dist, work)
+        config.say(f"closed loop: {'up to date' if fresh else 'packaged'} {config.shown(container)} (one FMU)")
     fmu_build.build_test_library(config)
     hardening.build_driver(config)
 

@@ -157,6 +157,22 @@ def test_container_is_reproducible(containers, loop, tmp_path):
             container_fmu.LICENSE_MEMBER)
 
 
+def test_an_unchanged_container_is_not_built_again(containers, tmp_path):
+    loop = CARTPOLE_LOOP
+    elsewhere = tmp_path / "dist"
+    elsewhere.mkdir()
+    shutil.copyfile(DIST / loop.archive, elsewhere / loop.archive)
+    out = container_fmu.build_container(loop, elsewhere, tmp_path / "work")
+    assert container_fmu.up_to_date(loop, elsewhere, tmp_path / "work")
+    out.write_bytes(b"changed by hand")
+    assert not container_fmu.up_to_date(loop, elsewhere, tmp_path / "work")
+    assert container_fmu.build_container(loop, elsewhere, tmp_path / "work").read_bytes() == \
+        containers[loop.name].read_bytes()
+    with zipfile.ZipFile(elsewhere / loop.archive, "a") as z:   # another SSP: built again
+        z.writestr("extra.txt", "x")
+    assert not container_fmu.up_to_date(loop, elsewhere, tmp_path / "work")
+
+
 def test_a_missing_toolbox_is_said_clearly(monkeypatch):
     monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox.version", None)
     with pytest.raises(BuildError, match=r"fmu_manipulation_toolbox is not installed: pip install -r "

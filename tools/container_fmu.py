@@ -34,6 +34,8 @@ start values the toolbox copies from the plant's XML (q2 = 0.1).
 
     build_container(loop, dist_dir, work_dir) -> dist_dir / f"{loop.name}.fmu"
 
+builds it, or leaves it as it is when it was built from the same SSP by the same code.
+
 What the runtime logs at instantiation (an error-level "Solver configure....", two warnings) is
 explained in docs/container.md.
 """
@@ -45,6 +47,7 @@ import json
 import logging
 import re
 import shutil
+import sys
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -282,10 +285,36 @@ def reproducible(fmu: Path, out: Path, details: Details) -> Path:
     return write_zip(out, entries)
 
 
+def _key(ssp: Path) -> str:
+    """What a container is made from: the SSP, the toolbox's version, the date it is stamped with
+    and the code that makes it (this file and the modules it packs and reads the SSP with)."""
+    import archive
+    import ssp as ssp_module
+
+    digest = hashlib.sha256()
+    for part in (ssp.read_bytes(), toolbox_version().encode(), provenance.generation_date().encode(),
+                 *(Path(m.__file__).read_bytes() for m in (sys.modules[__name__], archive, ssp_module, provenance))):
+        digest.update(hashlib.sha256(part).digest())
+    return digest.hexdigest()
+
+
+def up_to_date(loop, dist_dir: Path | str, work_dir: Path | str) -> bool:
+    """Whether dist_dir/<loop>.fmu is what build_container would build now."""
+    out, key_file = Path(dist_dir) / f"{loop.name}.fmu", Path(work_dir) / f"{loop.name}.key"
+    return out.is_file() and key_file.is_file() and json.loads(key_file.read_text()) == {
+        "key": _key(Path(dist_dir) / loop.archive), "sha256": hashlib.sha256(out.read_bytes()).hexdigest()}
+
+
 def build_container(loop, dist_dir: Path | str, work_dir: Path | str) -> Path:
-    """dist_dir/<loop>.fmu from dist_dir/<loop>.ssp (tools/ssp_writer.py writes it first)."""
+    """dist_dir/<loop>.fmu from dist_dir/<loop>.ssp (tools/ssp_writer.py writes it first); skipped
+    when the container there is the one the same inputs made (_key, kept in work_dir/<loop>.key
+    with the container's SHA-256: a container changed by hand is built again)."""
     dist, work = Path(dist_dir), Path(work_dir) / loop.name
-    ssp = dist / loop.archive
+    ssp, out, key_file = dist / loop.archive, dist / f"{loop.name}.fmu", Path(work_dir) / f"{loop.name}.key"
+    if up_to_date(loop, dist, work_dir):
+        return out
+    key = _key(ssp)
+    key_file.unlink(missing_ok=True)
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
     description = load_ssp(ssp, workdir=work / "ssp")
@@ -300,5 +329,6 @@ def build_container(loop, dist_dir: Path | str, work_dir: Path | str) -> Path:
         description.close()
     json_file = work / f"{loop.name}.json"
     json_file.write_text(json.dumps(data, indent=2) + "\n")
-    built = run_toolbox(json_file, work)
-    return reproducible(built, dist / f"{loop.name}.fmu", stamped)
+    reproducible(run_toolbox(json_file, work), out, stamped)
+    key_file.write_text(json.dumps({"key": key, "sha256": hashlib.sha256(out.read_bytes()).hexdigest()}) + "\n")
+    return out
