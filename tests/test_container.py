@@ -32,14 +32,17 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
-from conftest import DIST, ROOT
+from conftest import DIST, ROOT, SANITIZED
 
 sys.path.insert(0, str(ROOT / "examples"))
 import container_fmu  # noqa: E402  tools/container_fmu.py
 import cosim  # noqa: E402  examples/cosim.py
 import ssp_writer  # noqa: E402  tools/ssp_writer.py
 from buildconfig import BuildError  # noqa: E402
-from loops import CARTPOLE_LOOP, DOUBLE_POLE_LOOP, LOOPS  # noqa: E402  tools/loops.py
+from loops import CARTPOLE_LOOP, LOOPS  # noqa: E402  tools/loops.py
+
+# the container wraps the release FMUs, whose C the sanitized suite already runs on its own
+pytestmark = pytest.mark.skipif(SANITIZED, reason="the container FMUs are release products: tested in the plain suite")
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
@@ -248,6 +251,30 @@ def test_the_runtime_logs_three_known_messages_and_nothing_else(containers):
     r = simulate(containers[CARTPOLE_LOOP.name], logger=logger)
     assert r["time"][-1] == pytest.approx(STOP)
     assert messages == RUNTIME_MESSAGES
+
+
+def test_every_call_returns_ok_despite_the_error_message(containers, tmp_path):
+    """The error-level message comes with no error status: instantiation gives an instance and
+    every call of a 12 s run returns fmi2OK."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    fmu = containers[CARTPOLE_LOOP.name]
+    calls = []
+    slave = FMU2Slave(guid=read_model_description(str(fmu)).guid, modelIdentifier=CARTPOLE_LOOP.name,
+                      unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / "unzipped")), instanceName="loop",
+                      fmiCallLogger=calls.append)
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    steps = round(STOP / STEP)
+    for k in range(steps):
+        slave.doStep(k * STEP, STEP)
+    slave.terminate()
+    slave.freeInstance()
+    statuses = [call.rsplit("->", 1)[1].strip() for call in calls if "->" in call and "fmi2Instantiate" not in call]
+    assert len(statuses) == steps + 4 and set(statuses) == {"OK"}
 
 
 # ---- the container in the importers that take one FMU -------------------------------------
