@@ -101,7 +101,7 @@ def ssp_bindings(ssp: Path) -> dict[str, dict[str, float]]:
     """component -> {parameter: value} of the SSP's parameter bindings."""
     with zipfile.ZipFile(ssp) as z:
         root = ElementTree.fromstring(z.read("SystemStructure.ssd"))
-    return {c.get("name"): {p.get("name"): float(p.find("ssv:Real", NS).get("value"))
+    return {c.get("name"): {p.get("name"): float(next(iter(p)).get("value"))   # <ssv:Real value=...>
                             for p in c.iterfind("ssd:ParameterBindings//ssv:Parameter", NS)}
             for c in root.iterfind("ssd:System/ssd:Elements/ssd:Component", NS)}
 
