@@ -39,6 +39,7 @@ import container_fmu  # noqa: E402  tools/container_fmu.py
 import cosim  # noqa: E402  examples/cosim.py
 import ssp_writer  # noqa: E402  tools/ssp_writer.py
 from buildconfig import BuildError  # noqa: E402
+from fmi_logging import callbacks  # noqa: E402  tools/fmi_logging.py
 from loops import CARTPOLE_LOOP, LOOPS  # noqa: E402  tools/loops.py
 
 # the container wraps the release FMUs, whose C the sanitized suite already runs on its own
@@ -199,11 +200,11 @@ def assert_same_trajectory(master_run: np.ndarray, container_run: np.ndarray, wh
     assert gap <= 1e-9, f"{what}: tau1 differs from the FMPy master (jacobi) by {gap:.3g}"
 
 
-def simulate(fmu: Path, start_values: dict | None = None, logger=None) -> np.ndarray:
+def simulate(fmu: Path, start_values: dict | None = None) -> np.ndarray:
     md = read_model_description(str(fmu))
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     return simulate_fmu(str(fmu), stop_time=STOP, output_interval=STEP, output=outputs,
-                        start_values=start_values or {}, logger=logger)
+                        start_values=start_values or {})
 
 
 @pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
@@ -239,42 +240,59 @@ def test_a_shared_parameter_sets_both_fmus(containers, masters):
     assert np.max(np.abs(only_plant["plant.q2"] - r["q2"])) > 1e-3   # the controller's m1 did change
 
 
-def test_the_runtime_logs_three_known_messages_and_nothing_else(containers):
-    """At instantiation the container's runtime logs its version, an error-level trace of its
-    Model Exchange solver and its scheduling mode (docs/container.md); every call still succeeds
-    (simulate_fmu raises on any other status) and nothing more is logged over the run."""
-    messages = []
+def run_slave(fmu: Path, unzipdir: Path) -> tuple[list[str], list[tuple[int, str]]]:
+    """A 12 s run of the container on FMPy's FMU2Slave with this project's callbacks
+    (tools/fmi_logging.py): the status of every call (but fmi2Instantiate's, an instance) and
+    the messages the instance logged, (status, text)."""
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
 
-    def logger(component, instance, status, category, message):
-        messages.append((status, message.decode()))
+    calls, messages = [], []
+    functions = callbacks(lambda component, instance, status, category, message:
+                          messages.append((status, message.decode())))
+    _KEPT.append(functions)   # FMPy's proxy keeps forwarding to it (fmpy_prints_again)
+    slave = FMU2Slave(guid=read_model_description(str(fmu)).guid, modelIdentifier=fmu.stem,
+                      unzipDirectory=extract(str(fmu), unzipdir=str(unzipdir)), instanceName="loop",
+                      fmiCallLogger=calls.append)
+    slave.instantiate(callbacks=functions)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    for k in range(round(STOP / STEP)):
+        slave.doStep(k * STEP, STEP)
+    slave.terminate()
+    slave.freeInstance()
+    statuses = [call.rsplit("->", 1)[1].strip() for call in calls if "->" in call and "fmi2Instantiate" not in call]
+    return statuses, messages
 
-    r = simulate(containers[CARTPOLE_LOOP.name], logger=logger)
-    assert r["time"][-1] == pytest.approx(STOP)
-    assert messages == RUNTIME_MESSAGES
+
+@pytest.fixture(scope="module", autouse=True)
+def fmpy_prints_again():
+    """FMPy's C logger proxy forwards the messages of every FMU instantiated with FMPy's default
+    callbacks to the Python logger of the last callbacks it was given, process-wide; freed, that
+    logger crashes the next FMU that logs (the container always does: docs/container.md). So
+    run_slave's callbacks are kept alive, and after this file the proxy prints again."""
+    yield
+    from fmpy.fmi2 import printLogMessage
+    _KEPT.append(callbacks(printLogMessage))
+
+
+_KEPT = []
 
 
 def test_every_call_returns_ok_despite_the_error_message(containers, tmp_path):
     """The error-level message comes with no error status: instantiation gives an instance and
     every call of a 12 s run returns fmi2OK."""
-    from fmpy import extract
-    from fmpy.fmi2 import FMU2Slave
+    statuses, _ = run_slave(containers[CARTPOLE_LOOP.name], tmp_path / "unzipped")
+    assert len(statuses) == round(STOP / STEP) + 4 and set(statuses) == {"OK"}
 
-    fmu = containers[CARTPOLE_LOOP.name]
-    calls = []
-    slave = FMU2Slave(guid=read_model_description(str(fmu)).guid, modelIdentifier=CARTPOLE_LOOP.name,
-                      unzipDirectory=extract(str(fmu), unzipdir=str(tmp_path / "unzipped")), instanceName="loop",
-                      fmiCallLogger=calls.append)
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    steps = round(STOP / STEP)
-    for k in range(steps):
-        slave.doStep(k * STEP, STEP)
-    slave.terminate()
-    slave.freeInstance()
-    statuses = [call.rsplit("->", 1)[1].strip() for call in calls if "->" in call and "fmi2Instantiate" not in call]
-    assert len(statuses) == steps + 4 and set(statuses) == {"OK"}
+
+def test_the_runtime_logs_three_known_messages_and_nothing_else(containers, tmp_path):
+    """At instantiation the container's runtime logs its version, an error-level trace of its
+    Model Exchange solver and its scheduling mode (docs/container.md), whatever loggingOn is
+    (here off), and nothing more over the whole run."""
+    _, messages = run_slave(containers[CARTPOLE_LOOP.name], tmp_path / "unzipped")
+    assert messages == RUNTIME_MESSAGES
 
 
 # ---- the container in the importers that take one FMU -------------------------------------
