@@ -177,6 +177,15 @@ def test_an_unchanged_container_is_not_built_again(containers, tmp_path):
     assert not container_fmu.up_to_date(loop, elsewhere, tmp_path / "work")
 
 
+def test_a_description_the_toolbox_refuses_stops_the_build(containers, tmp_path):
+    shutil.copyfile(DIST / f"{CARTPOLE_LOOP.plant}.fmu", tmp_path / "plant.fmu")
+    shutil.copyfile(DIST / f"{CARTPOLE_LOOP.controller}.fmu", tmp_path / "controller.fmu")
+    (tmp_path / "bad.json").write_text('{"name": "bad.fmu", "fmu": ["plant.fmu", "controller.fmu"], '
+                                       '"output": [["plant.fmu", "no_such_port", "x"]]}')
+    with pytest.raises(BuildError, match=r"fmu_manipulation_toolbox refused bad.json: .*no_such_port"):
+        container_fmu.run_toolbox(tmp_path / "bad.json", tmp_path)
+
+
 def test_a_missing_toolbox_is_said_clearly(monkeypatch):
     monkeypatch.setitem(sys.modules, "fmu_manipulation_toolbox.version", None)
     with pytest.raises(BuildError, match=r"fmu_manipulation_toolbox is not installed: pip install -r "

@@ -171,7 +171,7 @@ def run_toolbox(json_file: Path, work: Path) -> Path:
         made = Assembly(json_file.name, fmu_directory=work)
         made.make_fmu(fmi_version=2)
     except (AssemblyError, FMUContainerError) as e:
-        raise BuildError(f"{TOOLBOX} refused {json_file.name}: {e}") from None
+        raise BuildError(f"{TOOLBOX} refused {json_file.name}: {getattr(e, 'reason', e)}") from None
     finally:
         logger.removeHandler(handler)
         logger.setLevel(level)
