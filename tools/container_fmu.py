@@ -57,7 +57,7 @@ from zipfile import ZipFile
 import provenance
 from archive import read_entries, write_zip
 from buildconfig import BuildError
-from ssp import SystemDescription, load_ssp
+from ssp import NS, SystemDescription, load_ssp
 
 TOOLBOX = "fmu_manipulation_toolbox"
 # the build-time message of the toolbox about any closed loop: each FMU of a loop is initialized
@@ -183,8 +183,7 @@ def run_toolbox(json_file: Path, work: Path) -> Path:
 
 def _system_description(ssp: Path) -> str:
     with ZipFile(ssp) as z:
-        system = ElementTree.fromstring(z.read("SystemStructure.ssd")).find(
-            "{http://ssp-standard.org/SSP1/SystemStructureDescription}System")
+        system = ElementTree.fromstring(z.read("SystemStructure.ssd")).find("ssd:System", NS)
     return system.get("description") or system.get("name")
 
 
