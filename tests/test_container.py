@@ -12,7 +12,7 @@ communication step), and the FMU Compliance Checker with no warning and no error
 
 The outside tools (fmusim, OMSimulator, fmuCheck.linux64) are found through $FMUSIM,
 $OMSIMULATOR, $FMUCHECK or on PATH; a test skips, saying so, when its tool is absent, and fails
-instead when CARTPOLE_REQUIRE_OUTSIDE_TOOLS=1 (CI, which has them).
+instead when CARTPOLE_REQUIRE_TOOLS=1 (CI, which has them).
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 
 from conftest import DIST, ROOT, SANITIZED
+import outside_tools
 
 sys.path.insert(0, str(ROOT / "examples"))
 import container_fmu  # noqa: E402  tools/container_fmu.py
@@ -81,19 +82,6 @@ def masters(containers):
 def jacobi_runs(masters) -> dict[str, np.ndarray]:
     """Each loop on the FMPy master with the container's coupling, from the SSP's start values."""
     return {name: master.run(STOP, STEP, coupling="jacobi") for name, master in masters.items()}
-
-
-def outside_tool(variable: str, name: str) -> str:
-    """The tool's executable: $variable, else `name` on PATH; skips (fails under
-    CARTPOLE_REQUIRE_OUTSIDE_TOOLS=1) when there is none."""
-    explicit = os.environ.get(variable)
-    found = explicit if explicit and Path(explicit).is_file() else shutil.which(name)
-    if found is None:
-        message = f"{name} is not installed (set {variable} or put {name} on PATH)"
-        if os.environ.get("CARTPOLE_REQUIRE_OUTSIDE_TOOLS") == "1":
-            pytest.fail(message + "; CARTPOLE_REQUIRE_OUTSIDE_TOOLS=1 requires it")
-        pytest.skip(message)
-    return found
 
 
 # ---- the SSP, read here -------------------------------------------------------------------
@@ -329,7 +317,7 @@ def assert_catches_as_the_master(r: np.ndarray, jacobi_runs, what: str):
 
 
 def test_fmusim_swings_up(containers, jacobi_runs, tmp_path):
-    fmusim = outside_tool("FMUSIM", "fmusim")
+    fmusim = outside_tools.tool("fmusim")
     out = tmp_path / "fmusim.csv"
     done = subprocess.run([fmusim, "--interface-type", "cs", "--output-interval", str(STEP), "--stop-time",
                            str(STOP), "--output-file", str(out), str(containers[CARTPOLE_LOOP.name])],
@@ -339,7 +327,7 @@ def test_fmusim_swings_up(containers, jacobi_runs, tmp_path):
 
 
 def test_omsimulator_swings_up(containers, jacobi_runs, tmp_path):
-    oms = outside_tool("OMSIMULATOR", "OMSimulator")
+    oms = outside_tools.tool("omsimulator")
     out = tmp_path / "oms.csv"
     done = subprocess.run([oms, "--mode=cs", f"--stopTime={STOP}", f"--intervals={round(STOP / STEP)}",
                            f"--resultFile={out}", f"--tempDir={tmp_path}", str(containers[CARTPOLE_LOOP.name])],
@@ -353,7 +341,7 @@ def test_omsimulator_swings_up(containers, jacobi_runs, tmp_path):
 
 @pytest.mark.parametrize("loop", LOOPS, ids=lambda loop: loop.name)
 def test_compliance_checker_finds_nothing(containers, loop, tmp_path):
-    checker = outside_tool("FMUCHECK", "fmuCheck.linux64")
+    checker = outside_tools.tool("fmucheck")
     done = subprocess.run([checker, "-k", "cs", "-h", str(STEP), "-s", str(STOP), "-o", str(tmp_path / "out.csv"),
                            str(containers[loop.name])], capture_output=True, text=True, timeout=300)
     text = done.stdout + done.stderr
