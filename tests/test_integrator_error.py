@@ -82,13 +82,16 @@ _lp = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
 
 @pytest.fixture(scope="module")
 def ode(tmp_path_factory):
-    """ode_explicit.c with the shim, compiled warning-free as the FMUs are (C99, -Werror)."""
+    """ode_explicit.c with the shim, compiled warning-free as the FMUs are (C99, -Werror), with the
+    cap on the steps of one call at 20000 (far above what any problem here needs, so that a wrong
+    estimate fails in a second instead of taking half a million steps through Python)."""
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
     if cc is None:
         pytest.skip("no C compiler on PATH (cc, gcc or clang): the shim cannot be built")
     out = tmp_path_factory.mktemp("ode_shim") / "libode_explicit_shim.so"
     subprocess.run([cc, "-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
-                    "-I", str(ROOT / "fmu_src" / "framework"), str(ROOT / "tests" / "c" / "ode_explicit_shim.c"),
+                    "-DODE_MAX_STEPS_PER_CALL=20000L", "-I", str(ROOT / "fmu_src" / "framework"),
+                    str(ROOT / "tests" / "c" / "ode_explicit_shim.c"),
                     "-o", str(out), "-lm"], check=True)
     lib = ctypes.CDLL(str(out))
     lib.ode_shim_step.argtypes = [ctypes.c_size_t, RHS, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, _dp,
