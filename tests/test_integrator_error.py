@@ -26,7 +26,6 @@ import re
 import shutil
 import subprocess
 from fractions import Fraction as Fr
-from pathlib import Path
 
 import numpy as np
 import pytest

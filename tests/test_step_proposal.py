@@ -20,7 +20,6 @@ from __future__ import annotations
 import re
 
 import numpy as np
-import pytest
 
 STATES = ["q1", "q2", "qd1", "qd2"]
 H = 0.01
