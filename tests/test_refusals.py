@@ -2,8 +2,8 @@
 
 The bad-input tests (tests/test_bad_input.py and the models' own files) assert the status and the
 message together, the message first in many: a refusal whose wording changes fails there before
-anything checks that the refusal itself still holds. Here every bad value of all four FMI 2.0 FMUs
-is its own test of the behaviour alone:
+anything checks that the refusal itself still holds. Here every bad value of all four FMUs, FMI 2.0
+and (but for fmi2SetupExperiment) FMI 3.0, is its own test of the behaviour alone:
 - a bad parameter: fmi2ExitInitializationMode returns fmi2Error, leaves every parameter, input
   and state where it was, and the instance refuses to compute (its next step fails too);
 - a non-finite input, and a bad step size or communication point of fmi2DoStep: fmi2Error, not
@@ -186,3 +186,99 @@ def test_bad_experiment_is_refused_and_a_valid_one_accepted(make, fmu_name, kind
     other.enterInitializationMode()
     assert _values(fmu, kept) == _values(other, kept)
     assert raw(fmu, "fmi2ExitInitializationMode", fmu.component) == fmi2OK
+
+
+# ---- the same refusals through FMI 3.0 (dist/fmi3/) ----
+
+_models3: dict[str, tuple] = {}
+
+
+@pytest.fixture
+def make3(tmp_path_factory):
+    """make3(FMU name, kind) -> (fmu, log, value references, the references a refusal must leave
+    alone) of dist/fmi3/<name>.fmu"""
+    from fmpy.fmi3 import FMU3Model, FMU3Slave
+
+    from fmi3_support import Log3, fmi3_path
+    created = []
+
+    def make_(name: str, kind: str):
+        if name not in _models3:
+            path = fmi3_path(name)
+            _models3[name] = (read_model_description(str(path)),
+                              extract(str(path), str(tmp_path_factory.mktemp(f"{name}3"))))
+        md, unzipdir = _models3[name]
+        log = Log3()
+        cls = FMU3Model if kind == "ME" else FMU3Slave
+        fmu = cls(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=name)
+        fmu.instantiate(loggingOn=True, logMessage=log)
+        fmu._test_log = log
+        created.append(fmu)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        kept = [v.valueReference for v in md.modelVariables if v.type == "Float64" and (
+            v.causality in ("parameter", "input") or (v.causality == "output" and v.initial == "exact"))]
+        return fmu, log, vr, kept
+
+    yield make_
+    for fmu in created:
+        try:
+            fmu.freeInstance()
+        except Exception:
+            pass
+
+
+def _status(call, *args) -> int:
+    from fmpy.fmi1 import FMICallException
+    try:
+        call(*args)
+    except FMICallException as e:
+        return e.status
+    return fmi2OK
+
+
+def _values3(fmu, refs_):
+    return [v.hex() for v in fmu.getFloat64(refs_)]
+
+
+@pytest.mark.parametrize("fmu_name, kind, name, value", PARAMETER_CASES, ids=[_id(*c) for c in PARAMETER_CASES])
+def test_fmi3_bad_parameter_is_refused_and_changes_nothing(make3, fmu_name, kind, name, value):
+    fmu, log, vr, kept = make3(fmu_name, kind)
+    fmu.setFloat64([vr[name]], [value])
+    fmu.enterInitializationMode(startTime=0.0)
+    before = _values3(fmu, kept)
+    assert _status(fmu.exitInitializationMode) == fmi2Error
+    assert log.errors(), "refused without a message"
+    assert _values3(fmu, kept) == before
+    follow_up = (fmu.doStep, 0.0, 0.01) if kind == "CS" else (fmu.updateDiscreteStates,)
+    assert _status(*follow_up) == fmi2Error
+    assert _values3(fmu, kept) == before
+
+
+def _in_step_mode3(make3, fmu_name):
+    fmu, log, vr, kept = make3(fmu_name, "CS")
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    fmu.doStep(0.0, 0.01)
+    log.clear()
+    return fmu, log, vr, kept
+
+
+@pytest.mark.parametrize("fmu_name, name, value", INPUT_CASES, ids=[_id(*c) for c in INPUT_CASES])
+def test_fmi3_non_finite_input_is_refused_and_changes_nothing(make3, fmu_name, name, value):
+    fmu, log, vr, kept = _in_step_mode3(make3, fmu_name)
+    before = _values3(fmu, kept)
+    assert _status(fmu.setFloat64, [vr[name]], [value]) == fmi2Error
+    assert log.errors(), "refused without a message"
+    assert _values3(fmu, kept) == before
+    assert _status(fmu.doStep, 0.01, 0.01) == fmi2OK
+
+
+@pytest.mark.parametrize("fmu_name, t, h", STEP_CASES, ids=[_id(*c) for c in STEP_CASES])
+def test_fmi3_bad_step_is_refused_and_changes_nothing(make3, fmu_name, t, h):
+    fmu, log, vr, kept = _in_step_mode3(make3, fmu_name)
+    before = _values3(fmu, kept)
+    assert _status(fmu.doStep, t, h) == fmi2Error
+    assert log.errors(), "refused without a message"
+    assert _values3(fmu, kept) == before
+    assert _status(fmu.doStep, 0.01, 0.01) == fmi2OK
