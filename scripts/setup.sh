@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Install what the project needs on a Debian/Ubuntu machine, and nothing twice:
 #   - system packages, with apt-get, only when missing: a C compiler, SUNDIALS
-#     (static CVODE archives and headers), python3-venv, valgrind, chromium, libtbb12 (Ecos);
+#     (static CVODE archives and headers), python3-venv, valgrind, chromium, libtbb12 (Ecos),
+#     clang with its libFuzzer runtime (the sanitizer build, the fuzzers and the clang tests of
+#     the release suite: all installed here, before any suite runs);
 #   - a virtual environment .venv with the pinned packages of requirements.txt,
 #     reinstalled only when requirements.txt changes.
 set -euo pipefail
@@ -45,6 +47,29 @@ if ! command -v chromium >/dev/null 2>&1; then
     $sudo apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends chromium
 fi
+# clang with libFuzzer (tests/test_hardening.py, scripts/test-sanitize.sh): Debian bookworm packages
+# the runtime apart (libclang-rt-14-dev), so a probe that links -fsanitize=fuzzer decides
+fuzzer_links() {
+    mkdir -p build
+    printf 'int LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n) { (void)d; (void)n; return 0; }\n' \
+        > build/fuzz-probe.c
+    clang -fsanitize=fuzzer,address,undefined build/fuzz-probe.c -o build/fuzz-probe >/dev/null 2>&1
+}
+sudo=""
+[ "$(id -u)" -ne 0 ] && sudo="sudo"
+if ! command -v clang >/dev/null 2>&1; then
+    echo "[setup] installing clang (sanitizers, libFuzzer)"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends clang
+fi
+if ! fuzzer_links; then
+    major=$(clang --version | sed -n 's/.*clang version \([0-9]*\).*/\1/p' | head -1)
+    echo "[setup] installing libclang-rt-${major}-dev (libFuzzer)"
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "libclang-rt-${major}-dev"
+    fuzzer_links || { echo "[setup] error: clang cannot link -fsanitize=fuzzer" >&2; exit 1; }
+fi
+rm -f build/fuzz-probe build/fuzz-probe.c
+
 # Windows: mingw-w64 (win64 DLLs, CVODE cross build), cmake, dpkg-dev, wine (tests/test_windows.py)
 bash scripts/setup-cross.sh
 

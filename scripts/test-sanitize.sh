@@ -6,33 +6,15 @@
 #   2. the libFuzzer harnesses (tests/fuzz/: FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of
 #      CartPoleController) for FUZZ_SECONDS together (default 60; 40 %, 40 %, 20 % of it, the shares
 #      of tools/hardening.py's HARNESSES): any crash, sanitizer report, leak or timeout fails the run.
-# Installs what is missing (scripts/setup.sh, then clang and its fuzzer runtime with apt-get).
+# Installs what is missing (scripts/setup.sh: clang and its fuzzer runtime among the rest).
 #   bash scripts/test-sanitize.sh [pytest arguments]      FUZZ_SECONDS=0 skips the fuzzing
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 
-# clang with libFuzzer: Debian bookworm packages the runtime apart (libclang-rt-14-dev)
-fuzzer_links() {
-    printf 'int LLVMFuzzerTestOneInput(const unsigned char *d, unsigned long n) { (void)d; (void)n; return 0; }\n' \
-        > build/fuzz-probe.c
-    clang -fsanitize=fuzzer,address,undefined build/fuzz-probe.c -o build/fuzz-probe >/dev/null 2>&1
-}
-mkdir -p build
-sudo=""
-[ "$(id -u)" -ne 0 ] && sudo="sudo"
-if ! command -v clang >/dev/null 2>&1; then
-    echo "[sanitize] installing clang"
-    $sudo apt-get update -qq
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends clang
-fi
-if ! fuzzer_links; then
-    major=$(clang --version | sed -n 's/.*clang version \([0-9]*\).*/\1/p' | head -1)
-    echo "[sanitize] installing libclang-rt-${major}-dev (libFuzzer)"
-    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "libclang-rt-${major}-dev"
-    fuzzer_links || { echo "[sanitize] error: clang cannot link -fsanitize=fuzzer" >&2; exit 1; }
-fi
-rm -f build/fuzz-probe build/fuzz-probe.c
+# clang and its libFuzzer runtime: scripts/setup.sh installs them (before the release suite, whose
+# clang tests need them too)
+command -v clang >/dev/null 2>&1 || { echo "[sanitize] error: clang is missing (scripts/setup.sh installs it)" >&2; exit 1; }
 
 .venv/bin/python build.py --sanitize
 # the release build's own checks (its binary's dependencies, byte-identical and incremental rebuilds

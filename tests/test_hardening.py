@@ -191,8 +191,8 @@ def test_fuzzer_runs(name, config, tmp_path):
     """A short libFuzzer run of each harness (scripts/test-sanitize.sh fuzzes each for its share of
     60 s)."""
     if hardening.clang() is None:
-        pytest.skip("clang is not installed (scripts/test-sanitize.sh installs clang and libclang-rt-*-dev "
-                    "and fuzzes for 60 s)")
+        pytest.skip("clang is not installed (scripts/setup.sh installs clang and libclang-rt-*-dev; "
+                    "scripts/test-sanitize.sh fuzzes for 60 s)")
     harness = hardening.HARNESSES[name]
     binary = hardening.build_fuzzer(config, harness=harness)
     out = subprocess.run([str(binary), "-runs=3000", f"-timeout={hardening.FUZZ_TIMEOUT_SECONDS}",

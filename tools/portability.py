@@ -174,9 +174,10 @@ def build_model(config: BuildConfig, model: ModelBuild, parsed, sources: list[Pa
         if platform is LINUX64:
             continue  # fmu_build.compile_model made it
         dll = config.build_dir / model.identifier / "binaries" / platform.name / f"{model.identifier}{platform.suffix}"
-        compile_binary(config, model, sources, gen_dir, platform, dll)
+        # config.run has said "up to date" when the one there was reused: say "compiled" only when it ran
+        if compile_binary(config, model, sources, gen_dir, platform, dll):
+            config.say(f"{model.identifier}: compiled {config.shown(dll)}")
         _check(config, dll, platform, "fmi2")
-        config.say(f"{model.identifier}: compiled {config.shown(dll)}")
         extra.append((f"binaries/{platform.name}/{dll.name}", dll.read_bytes()))
     write_fmi3(config, model, parsed, gen_dir, targets)
     return extra
