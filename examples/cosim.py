@@ -55,7 +55,7 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE / "cosim"))   # the other engines' runners
 sys.path.insert(0, str(ROOT / "tools"))   # the SSP format, the loops, the FMI callbacks
 from fmi_logging import MessageLog, callbacks  # noqa: E402
-from loops import CARTPOLE_LOOP  # noqa: E402
+from loops import CARTPOLE_LOOP, criterion_for  # noqa: E402
 from ssp import SspError, convert, load_ssp, result_dtype  # noqa: E402
 from ssp_writer import build_ssp  # noqa: E402
 from upright import CATCH_ANGLE, CATCH_RATE, upright, wrap  # noqa: E402,F401 (CATCH_*, wrap: part of the API)
@@ -80,17 +80,13 @@ def time_grid(t0: float, step: float, steps: int) -> np.ndarray:
     return np.array([(start + k * ticks) / NANO for k in range(steps + 1)])
 
 
-def catch_time(result: np.ndarray, prefix: str = "plant.") -> float | None:
-    """The first time from which |wrap(q2)| < 0.02 rad and |qd2| < 0.05 rad/s hold to
-    the end of the result (and the same for q3, qd3 when the plant has them, as the double
-    pendulum does); None when they do not hold at the last row."""
-    held = upright(result[prefix + "q2"], result[prefix + "qd2"])
-    if prefix + "q3" in result.dtype.names:
-        held &= upright(result[prefix + "q3"], result[prefix + "qd3"])
-    if not held[-1]:
-        return None
-    outside = np.flatnonzero(~held)
-    return float(result["time"][0 if outside.size == 0 else outside[-1] + 1])
+def catch_time(result: np.ndarray, prefix: str = "plant.", criterion=None) -> float | None:
+    """The first time from which the loop's catch criterion (tools/loops.py: the cart-pole's
+    |wrap(q2)| < 0.02 rad and |qd2| < 0.05 rad/s, the double pendulum's both angles within
+    0.01 rad) holds to the end of the result; None when it does not hold at the last row. Without
+    `criterion`, the loop is the one the result's columns come from (loops.criterion_for)."""
+    criterion = criterion or criterion_for(result.dtype.names, prefix)
+    return criterion.catch_time(result, prefix)
 
 
 def ensure_ssp(ssp: Path | str | None) -> Path:
@@ -351,12 +347,14 @@ def write_csv(result: np.ndarray, path: Path) -> None:
 
 
 def summary(result: np.ndarray, label: str) -> str:
-    caught = catch_time(result)
+    criterion = criterion_for(result.dtype.names)
+    caught = criterion.catch_time(result)
     return (f"{label}: caught upright at t = {caught:.2f} s" if caught is not None else
             f"{label}: not caught upright by t = {result['time'][-1]:g} s") + (
         f", max |q1| = {np.max(np.abs(result['plant.q1'])):.3f} m, "
         f"max |tau1| = {np.max(np.abs(result['plant.tau1'])):.3f} N, "
-        f"final q2 = {result['plant.q2'][-1]:+.4f} rad (wrapped {wrap(result['plant.q2'][-1]):+.2e})")
+        f"final q2 = {result['plant.q2'][-1]:+.4f} rad (wrapped {wrap(result['plant.q2'][-1]):+.2e}); "
+        f"caught: {criterion.name}")
 
 
 def main(argv: list[str] | None = None) -> int:

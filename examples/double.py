@@ -33,19 +33,17 @@ ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 import cosim  # noqa: E402  (examples/cosim.py)
 from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
+from loops import DOUBLE_POLE_LOOP  # noqa: E402  (tools/loops.py, on the path cosim.py set)
 
 DEFAULT_SSP = ROOT / "dist" / "CartDoublePoleLoop.ssp"
-SETTLE_ANGLE = 0.01   # rad: both angles within this count as settled
+SETTLE_ANGLE = DOUBLE_POLE_LOOP.catch.angle_limit   # rad: both angles within this count as settled
 STATE = ("q1", "q2", "q3", "qd1", "qd2", "qd3")
 
 
-def settle_time(t: np.ndarray, q2: np.ndarray, q3: np.ndarray) -> float | None:
-    """The first time from which |wrap(q2)| and |wrap(q3)| stay within 0.01 rad to the end."""
-    inside = np.maximum(np.abs(cosim.wrap(q2)), np.abs(cosim.wrap(q3))) <= SETTLE_ANGLE
-    if not inside[-1]:
-        return None
-    outside = np.flatnonzero(~inside)
-    return float(t[0 if outside.size == 0 else outside[-1] + 1])
+def settle_time(result: np.ndarray) -> float | None:
+    """The first time from which the loop's catch criterion holds to the end (tools/loops.py:
+    both angles within 0.01 rad, the criterion examples/cosim.py prints for this loop too)."""
+    return DOUBLE_POLE_LOOP.catch.catch_time(result)
 
 
 def fall(plant_fmu: Path, start: dict, parameters: dict, stop_time: float) -> np.ndarray:
@@ -179,10 +177,10 @@ def main(argv: list[str] | None = None) -> int:
         description.close()
 
     t = balance["time"]
-    settled = settle_time(t, balance["plant.q2"], balance["plant.q3"])
+    settled = settle_time(balance)
     print(f"{label}: from q2 = {start['q2']:g}, q3 = {start['q3']:g} rad: "
-          + (f"both angles within {SETTLE_ANGLE} rad from t = {settled:.2f} s" if settled is not None
-             else f"not within {SETTLE_ANGLE} rad at t = {t[-1]:g} s")
+          + (f"{DOUBLE_POLE_LOOP.catch.name} from t = {settled:.2f} s" if settled is not None
+             else f"not {DOUBLE_POLE_LOOP.catch.name} at t = {t[-1]:g} s")
           + f", max |q1| = {np.max(np.abs(balance['plant.q1'])):.3f} m, "
             f"max |tau1| = {np.max(np.abs(balance['plant.tau1'])):.2f} N")
     over = np.flatnonzero(np.abs(falling["q2"]) > np.pi / 2)
