@@ -3,7 +3,7 @@
 
     python build.py            build dist/CartPole.fmu (and the test library)
     python build.py --clean    remove build/ and dist/ first
-    python build.py bench      benchmarks (tools/bench.py; --json, --update-readme)
+    python build.py bench      benchmarks (tools/bench.py; --json, --no-docs, --render): docs/benchmarks.md
     python build.py --platform win64   also the Windows binaries (mingw-w64; tools/portability.py)
     python build.py --sanitize         ASan + UBSan FMUs into dist/sanitize/ (--sanitize=thread: TSan,
                                        dist/tsan/); dist/*.fmu untouched (tools/hardening.py)
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     portability.add_arguments(parser)
     args = parser.parse_args(argv)
     if args.target == "bench":  # only reached with options before it: bench takes its own
-        parser.error("bench takes its own options: python build.py bench [--json PATH] [--update-readme] ...")
+        parser.error("bench takes its own options: python build.py bench [--json PATH] [--no-docs] ...")
     try:
         if args.clean:
             shutil.rmtree(BUILD, ignore_errors=True)

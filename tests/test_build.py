@@ -110,4 +110,4 @@ def test_help_lists_every_target():
     assert done.returncode == 0
     assert "{fmu,fuzz,bench}" in done.stdout
     bench = subprocess.run([sys.executable, str(ROOT / "build.py"), "bench", "--help"], capture_output=True, text=True)
-    assert bench.returncode == 0 and "--update-readme" in bench.stdout
+    assert bench.returncode == 0 and "--no-docs" in bench.stdout and "--render" in bench.stdout

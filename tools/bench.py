@@ -19,8 +19,13 @@ compiler flags), and measures, in one run so that ratios hold on a noisy machine
                   (tools/sweep_core.py), serial and on a LocalCluster of 2 worker processes
 
     --json [PATH]      the results as JSON (stdout, or PATH); always in build/bench/results.json
-    --update-readme    rewrite README.md between <!-- bench:begin --> and <!-- bench:end -->
-    --quick            fewer repeats and sweep cases (a smoke test, not for the README)
+    --no-docs          leave docs/ alone (by default a full run writes docs/benchmarks.json and the
+                       tables of docs/benchmarks.md, between <!-- bench:begin --> and <!-- bench:end -->)
+    --render JSON      no measurement: rewrite docs/benchmarks.md's tables from a results file
+    --quick            fewer repeats and sweep cases (a smoke test, never written to docs/)
+
+tests/test_docs_figures.py checks that docs/benchmarks.md is markdown() of docs/benchmarks.json and
+that every benchmark figure quoted in README.md and docs/ is that file's.
 
 Nothing here is asserted by the test suite: these are measurements, not checks.
 """
@@ -49,7 +54,8 @@ from buildconfig import BuildConfig, BuildError
 ROOT = Path(__file__).resolve().parents[1]
 BENCH_SRC = ROOT / "bench"
 OUT = ROOT / "build" / "bench"
-README = ROOT / "README.md"
+DOCS_PAGE = ROOT / "docs" / "benchmarks.md"      # its tables are markdown(DOCS_JSON), between BEGIN and END
+DOCS_JSON = ROOT / "docs" / "benchmarks.json"   # the committed results of the last full run
 BEGIN, END = "<!-- bench:begin -->", "<!-- bench:end -->"
 CALLGRIND_CALLS = 10000          # chained calls counted per variant (a 10 s swing at 1 ms)
 # instructions per derivative call of generic rigid-body libraries on this system, as quoted in the issue
@@ -342,7 +348,7 @@ def _same_row(a: dict, b: dict) -> bool:
 
 
 # ---------------------------------------------------------------------------
-# machine, table, README
+# machine, table, docs/benchmarks.md
 # ---------------------------------------------------------------------------
 
 
@@ -496,15 +502,15 @@ def _f(value, spec: str) -> str:
     return "–" if value is None else format(value, spec)
 
 
-def update_readme(table: str) -> None:
-    text = README.read_text()
-    block = f"{BEGIN}\n{table.rstrip()}\n{END}"
-    if BEGIN in text and END in text:
-        text = re.sub(re.escape(BEGIN) + r".*?" + re.escape(END), lambda _: block, text, flags=re.S)
-    else:
-        text = text.rstrip() + "\n\n## Benchmarks\n\n" + block + "\n"
-    README.write_text(text)
-    say(f"updated {README.relative_to(ROOT)}")
+def update_docs(results: dict, page: Path = DOCS_PAGE, results_file: Path = DOCS_JSON) -> None:
+    """docs/benchmarks.json := results; docs/benchmarks.md's tables := markdown(results)."""
+    results_file.write_text(json.dumps(results, indent=2) + "\n")
+    text = page.read_text()
+    if BEGIN not in text or END not in text:
+        raise BuildError(f"{page.relative_to(ROOT)} has no {BEGIN} ... {END} block for the tables")
+    block = f"{BEGIN}\n{markdown(results).rstrip()}\n{END}"
+    page.write_text(re.sub(re.escape(BEGIN) + r".*?" + re.escape(END), lambda _: block, text, flags=re.S))
+    say(f"updated {results_file.relative_to(ROOT)} and {page.relative_to(ROOT)}")
 
 
 def main(argv: list[str], build_all: Callable[[], int], configure: Callable[[], BuildConfig]) -> int:
@@ -513,11 +519,21 @@ def main(argv: list[str], build_all: Callable[[], int], configure: Callable[[], 
     parser = argparse.ArgumentParser(prog="build.py bench", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", nargs="?", const="-", metavar="PATH", help="write the results as JSON")
-    parser.add_argument("--update-readme", action="store_true", help="regenerate the README's benchmark table")
+    parser.add_argument("--no-docs", action="store_true",
+                        help="do not write docs/benchmarks.json and docs/benchmarks.md (a full run does)")
+    parser.add_argument("--render", type=Path, metavar="JSON",
+                        help="no measurement: docs/benchmarks.md's tables from this results file")
     parser.add_argument("--quick", action="store_true", help="fewer repeats (a smoke test)")
     parser.add_argument("--sweep-cases", type=int, default=60)
     parser.add_argument("--sweep-rounds", type=int, default=3)
     args = parser.parse_args(argv)
+    if args.render:
+        try:
+            update_docs(json.loads(args.render.read_text()), results_file=DOCS_JSON)
+        except (OSError, ValueError, KeyError, BuildError) as e:
+            print(f"[bench] error: {e}", file=sys.stderr)
+            return 1
+        return 0
 
     with contextlib.redirect_stdout(sys.stderr):   # stdout is for the table or the JSON
         if build_all() != 0:
@@ -547,9 +563,8 @@ def main(argv: list[str], build_all: Callable[[], int], configure: Callable[[], 
         print(table)
         if args.json:
             Path(args.json).write_text(json.dumps(results, indent=2))
-    if args.update_readme:
-        if args.quick:
-            say("--quick results are not written to the README")
-        else:
-            update_readme(table)
+    if args.quick:
+        say("--quick results are not written to docs/")
+    elif not args.no_docs:
+        update_docs(results)
     return 0
