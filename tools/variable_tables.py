@@ -1,6 +1,7 @@
-"""The variable tables of docs/variables.md, generated from each model's modelDescription.xml
-(build.MODELS): every variable of every model, with its value reference, causality,
-variability, type, unit, start value and description, as the FMU declares them.
+"""The tables of docs/variables.md, generated from each model's modelDescription.xml
+(build.MODELS): the capability flags of every model's interfaces, and every variable of every
+model with its value reference, causality, variability, type, unit, start value and
+description, as the FMU declares them.
 
     python tools/variable_tables.py           rewrite docs/variables.md between its markers
     python tools/variable_tables.py --check   exit 1 when the page is not what the XMLs give
@@ -62,12 +63,38 @@ def model_table(xml: Path) -> list[str]:
     return lines + [""]
 
 
+CAPABILITIES = ("canGetAndSetFMUstate", "canSerializeFMUstate", "providesDirectionalDerivative",
+                "canHandleVariableCommunicationStepSize", "canInterpolateInputs", "maxOutputDerivativeOrder",
+                "canRunAsynchronuously", "completedIntegratorStepNotNeeded")
+
+
+def capabilities_table(xmls: list[Path]) -> list[str]:
+    """One column per model and interface (CartPole ME, CartPole CS, ...), one row per FMI 2.0 flag."""
+    columns = []
+    for xml in xmls:
+        root = ET.parse(xml).getroot()
+        for tag, short in (("ModelExchange", "ME"), ("CoSimulation", "CS")):
+            element = root.find(tag)
+            if element is not None:
+                events = root.get("numberOfEventIndicators", "0")
+                columns.append((f"{root.get('modelName')} {short}", element, events))
+    lines = ["## Capabilities (FMI 2.0)", "",
+             "| flag | " + " | ".join(name for name, _, _ in columns) + " |",
+             "|---|" + "---|" * len(columns)]
+    for flag in CAPABILITIES:
+        lines.append(f"| `{flag}` | " + " | ".join(e.get(flag, "") for _, e, _ in columns) + " |")
+    lines.append("| `numberOfEventIndicators` | " + " | ".join(n for _, _, n in columns) + " |")
+    return lines + ["", "The FMI 3.0 FMUs declare the same under their FMI 3.0 names (`canGetAndSetFMUState`, "
+                    "`canSerializeFMUState`, `providesDirectionalDerivatives`); the plants also "
+                    "`providesAdjointDerivatives`.", ""]
+
+
 def tables() -> str:
-    """Every model's section, in build.MODELS' order."""
+    """The capabilities, then every model's section, in build.MODELS' order."""
     sys.path.insert(0, str(ROOT))
     import build  # noqa: E402  (build.MODELS: each model's XML)
 
-    lines: list[str] = []
+    lines = capabilities_table([model.xml for model in build.MODELS])
     for model in build.MODELS:
         lines += model_table(model.xml)
     return "\n".join(lines).rstrip()
