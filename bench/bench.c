@@ -1,6 +1,6 @@
 /* Benchmark of the CartPole FMU, linked from the model's own sources (no .so, no FMPy):
  *
- *   derivatives   ns per call of the closed form of SPEC.md (closed_form.c), of the bare
+ *   derivatives   ns per call of the closed form of docs/model.md (closed_form.c), of the bare
  *                 Newton-Euler forward dynamics, compiled for the cart-pole's shape as the FMU
  *                 uses it (cartpole_forward_dynamics), for its shape with a rod that has mass
  *                 (cartpole_rod_forward_dynamics, m_rod = 0.1 kg: the pole has rotational

@@ -130,7 +130,7 @@ def test_fmpy_raises_on_invalid_parameter(make_instance, vr):
 # ---- parameters: valid edge values ----
 
 def closed_form_accelerations(p, q, qd, tau):
-    """SPEC.md: qdd = M^-1 (tau - f - C)."""
+    """docs/model.md, the equations of motion: qdd = M^-1 (tau - f - C)."""
     m1, m2, l, g, fp, fa = (p[k] for k in ("m1", "m2", "l", "g", "fp", "fa"))
     s, c = math.sin(q[1]), math.cos(q[1])
     M = [[m1 + m2, m2 * l * c], [m2 * l * c, m2 * l * l]]
@@ -206,7 +206,7 @@ HUGE = [("m1", 1e300), ("m2", 1e300), ("l", 1e300), ("g", 1e300), ("fp", 1e300),
 @pytest.mark.parametrize("kind", ["ME", "CS"])
 @pytest.mark.parametrize("name,value", HUGE, ids=[f"{p}={fmt(v)}" for p, v in HUGE])
 def test_huge_or_tiny_valid_parameter_never_gives_silent_nan(name, value, kind, make_instance, vr):
-    """Valid per SPEC.md, so they may be accepted; but every call either succeeds with
+    """Valid per the parameter rules (docs/variables.md), so they may be accepted; but every call either succeeds with
     finite values or returns fmi2Error with a message (never fmi2Discard, never NaN)."""
     fmu, log = start(make_instance, kind)
     fmu.setReal([vr[name]], [value])

@@ -266,7 +266,7 @@ with cosim.FmpyMaster(SSP) as master:
 
 
 # libcosim reads no FMI 2.0 Enumeration at all and says so once for the plant's `integrator` (the
-# Enumeration SPEC.md prescribes); it then runs with the FMU's default, the explicit integrator.
+# Enumeration of docs/variables.md); it then runs with the FMU's default, the explicit integrator.
 # That is the engine's limitation, not a problem of the SSP: no other warning is tolerated.
 ENGINE_LIMITATION = re.compile(r"FMI 2\.0 Enumeration variable type not supported, variable with name "
                                r"integrator will be ignored")
@@ -638,7 +638,7 @@ def test_controller_refuses_bad_parameters(make_controller, name, value, shown):
 
 
 def linearization(m1, m2, l, g, fp, fa):
-    """A, B of the cart-pole about upright rest, derived from SPEC.md:
+    """A, B of the cart-pole about upright rest, derived from docs/model.md:
     M(q) qdd + C(q, qd) + f(qd) = tau, tau = (tau1, 0). At q2 = 0, qd = 0:
     M0 = [[m1+m2, m2 l], [m2 l, m2 l^2]]; C linearizes to (0, -m2 g l q2) (the qd2^2
     term is second order); f = (fp qd1, fa qd2); so qdd = M0^-1 ((tau1, 0) - f + (0, m2 g l q2))."""
@@ -656,7 +656,7 @@ def linearization(m1, m2, l, g, fp, fa):
 
 
 def forward_dynamics(x, tau1, m1, m2, l, g, fp, fa):
-    """The nonlinear model of SPEC.md, closed form."""
+    """The nonlinear model of docs/model.md, closed form."""
     q2, qd1, qd2 = x[1], x[2], x[3]
     M = np.array([[m1 + m2, m2 * l * math.cos(q2)], [m2 * l * math.cos(q2), m2 * l * l]])
     C = np.array([-m2 * l * math.sin(q2) * qd2 ** 2, -m2 * g * l * math.sin(q2)])

@@ -1,5 +1,5 @@
 """The FMI 3.0 FMUs (dist/fmi3/): model description generated from the FMI 2.0 one, exported API,
-physics against the closed form of SPEC.md, identity with the FMI 2.0 FMU (same core), validation
+physics against the closed form of docs/model.md, identity with the FMI 2.0 FMU (same core), validation
 of parameters and inputs, the FMI 3.0 state machine, functions that do not apply, DoStep's
 out-arguments, FMU state, directional and adjoint derivatives."""
 

@@ -1,6 +1,6 @@
 """The declared interface of CartPole.fmu: what an importing tool sees before it
-runs anything. Checked against SPEC.md (names, causality, variability, units,
-start values), against FMPy's validator and dump, against the packaged files and
+runs anything. Checked against the interface contract typed into this test (names, causality,
+variability, units, start values; docs/models.md describes them), against FMPy's validator and dump, against the packaged files and
 the binary, and against the C tables generated from the XML."""
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import provenance  # noqa: E402
 
 GEN_HEADER = ROOT / "build" / "CartPole" / "gen" / "model_variables.h"
 
-# SPEC.md, "FMI interface": name -> (causality, allowed variabilities, unit, start)
+# the interface contract, typed here (docs/models.md): name -> (causality, allowed variabilities, unit, start)
 SPEC_VARIABLES = {
     "m1": ("parameter", {"fixed", "tunable"}, "kg", 1.0),
     "m2": ("parameter", {"fixed", "tunable"}, "kg", 0.5),
@@ -45,9 +45,9 @@ STATES = ["q1", "q2", "qd1", "qd2"]
 DERIVATIVES = [f"der({s})" for s in STATES]
 # "Further outputs (energy E, tip position, accelerations) are welcome under clear names."
 EXTRA_OUTPUTS = {"E": "J", "tip_x": "m", "tip_y": "m"}
-# Beside SPEC.md's: the states' start parameters (the initial state for tools that apply start values
-# to parameters only); SPEC.md's Co-Simulation integrator choice (an Enumeration `integrator`,
-# 1 = explicit, the default, 2 = cvode) and its relative tolerance `rtol`.
+# Beside the required ones: the states' start parameters (the initial state for tools that apply start values
+# to parameters only); the Co-Simulation integrator choice of docs/integrators.md (an Enumeration
+# `integrator`, 1 = explicit, the default, 2 = cvode) and its relative tolerance `rtol`.
 EXTRA_PARAMETERS = {"rtol": 1e-12, "integrator": 1, "q1_start": 0.0, "q2_start": 0.1, "qd1_start": 0.0,
                     "qd2_start": 0.0}
 
@@ -142,7 +142,7 @@ def test_fmu_info_with_all_causalities_lists_parameters_with_starts(fmu_path):
         assert re.search(rf"^\s*{re.escape(name)}\s+local\b", text, re.M)
 
 
-# ---- the model description against SPEC.md ----
+# ---- the model description against the interface contract ----
 
 def test_model_identity(model_description):
     md = model_description
@@ -199,7 +199,7 @@ def test_rtol_parameter(variables):
 
 
 def test_integrator_parameter(variables, xml_root):
-    """An Enumeration over a TypeDefinition with exactly SPEC.md's items, explicit by default."""
+    """An Enumeration over a TypeDefinition with exactly the items of docs/integrators.md, explicit by default."""
     v = variables["integrator"]
     assert (v.type, v.causality, v.variability) == ("Enumeration", "parameter", "fixed")
     assert int(v.start) == EXTRA_PARAMETERS["integrator"]

@@ -4,10 +4,10 @@ inputs tau1 tau2.
 
 References, none of them taken from the C code:
 - central differences of the same FMU quantities (fmi2GetDerivatives / fmi2GetReal);
-- complex-step differentiation of the closed form of SPEC.md (tests/closed_form.py), which
+- complex-step differentiation of the closed form of docs/model.md (tests/closed_form.py), which
   is exact to rounding: f(x + i h) = f(x) + i h f'(x) + O(h^2) with h = 1e-30 has no
   subtractive cancellation, so Im f(x + i h) / h is f'(x) to a few ulps;
-- the linearization at the upright equilibrium derived by hand from SPEC.md.
+- the linearization at the upright equilibrium derived by hand from docs/model.md.
 
 Scale of an entry. J_ij = d f_i / d z_j mixes units (m, rad, m/s, N, J ...) and ranges
 over many orders of magnitude, and many entries vanish (d der(q1) / d q2 = 0, d qdd / d q1
@@ -140,7 +140,7 @@ def assert_jacobian_close(J, J_ref, f, z, rtol, what):
 
 
 # ---------------------------------------------------------------------------
-# closed form (SPEC.md via tests/closed_form.py), complex-step differentiated
+# closed form (docs/model.md via tests/closed_form.py), complex-step differentiated
 # ---------------------------------------------------------------------------
 
 
@@ -227,7 +227,7 @@ def test_structure_of_the_jacobian(evaluator):
 
 
 def closed_form_linearization(p: cf.Params):
-    """A, B of x' = A x + B tau at q = 0, qd = 0, tau = 0, from SPEC.md by hand: at the
+    """A, B of x' = A x + B tau at q = 0, qd = 0, tau = 0, from docs/model.md by hand: at the
     equilibrium qdd = 0 and sin q2 = 0, so only -C's gravity row (d/dq2 of m2 g l sin q2 =
     m2 g l) and the friction survive; M's own dependence on q2 multiplies qdd = 0."""
     M0 = np.array([[p.m1 + p.m2, p.m2 * p.l], [p.m2 * p.l, p.m2 * p.l ** 2]])

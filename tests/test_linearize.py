@@ -1,5 +1,5 @@
 """examples/linearize.py: the plant's state-space model from the FMU's directional
-derivatives, against the closed form of SPEC.md (tests/closed_form.py, differentiated
+derivatives, against the closed form of docs/model.md (tests/closed_form.py, differentiated
 here by complex steps, exact to rounding), and the LQR gain by python-control against
 the controller FMU's own K."""
 

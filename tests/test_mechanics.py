@@ -1,5 +1,5 @@
 """The Newton-Euler unit (fmu_src/mechanics) through the ctypes shim, against the
-closed form of SPEC.md (tests/closed_form.py) and against independent references for
+closed form of docs/model.md (tests/closed_form.py) and against independent references for
 general chains.
 
 Tolerance: 1e-12 relative, where "relative" is always to the sum of the magnitudes of

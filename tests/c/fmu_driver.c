@@ -12,7 +12,7 @@
  *
  * Value references come from the model's generated model_variables.h and the GUID
  * from the build (-DCARTPOLE_GUID), so nothing here repeats the XML. The physics
- * reference (closed form of ../../SPEC.md) is independent of the FMU's Newton-Euler. */
+ * reference (closed form of docs/model.md) is independent of the FMU's Newton-Euler. */
 #define _POSIX_C_SOURCE 200809L
 
 #include <dlfcn.h>
@@ -258,7 +258,7 @@ static bool same_snapshot(const Snapshot *a, const Snapshot *b) {
     return a->size == b->size && memcmp(a->bytes, b->bytes, a->size) == 0;
 }
 
-/* ---- the independent physics: closed form of SPEC.md ---- */
+/* ---- the independent physics: closed form of docs/model.md ---- */
 
 typedef struct {
     double m1, m2, l, g, fp, fa;
