@@ -173,3 +173,19 @@ def test_nothing_points_outside_the_repository():
             if "SPEC.md" in line or "../shared" in line:
                 hits.append(f"{name}:{number}: {line.strip()}")
     assert hits == [], "\n".join(hits)
+
+
+def test_manual_bad_input_example():
+    """The README's bad-input example as it is written: FMPy's command line shows the FMU's refusal
+    with --debug-logging, and hides it without."""
+    example = re.search(r"^\.venv/bin/fmpy (simulate dist/CartPole\.fmu .*) --debug-logging\n# (.+)$",
+                        README.read_text(), flags=re.M)
+    assert example, "README has no fmpy bad-input example"
+    args, message = example.group(1).split(), example.group(2)
+    fmpy = Path(sys.executable).parent / "fmpy"
+    shown = subprocess.run([str(fmpy), *args, "--debug-logging"], cwd=ROOT, capture_output=True, text=True)
+    hidden = subprocess.run([str(fmpy), *args], cwd=ROOT, capture_output=True, text=True)
+    assert shown.returncode != 0 and hidden.returncode != 0
+    assert message in shown.stdout + shown.stderr
+    assert "parameter m1" not in hidden.stdout + hidden.stderr
+    assert "fmi2ExitInitializationMode failed" in hidden.stdout + hidden.stderr
