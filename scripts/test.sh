@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: set up, build, run pytest on the release build; then the same suite
 # against the AddressSanitizer + UBSan build and a 60 s fuzz run (scripts/test-sanitize.sh).
-# About 16 minutes on 2 cores.
+# Its duration on 2 cores: README.md, "Test command".
 #   bash scripts/test.sh [pytest arguments]            the whole suite (what CI runs: .ci/run)
 #   bash scripts/test.sh --quick [pytest arguments]    the release suite only (about half of it)
 # Fails when any test fails or when no test ran at all (pytest exit code 5, as every non-zero
