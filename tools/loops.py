@@ -46,10 +46,11 @@ def loop_of_plant(plant: str) -> Loop:
 
 
 def criterion_for(columns, prefix: str = "plant.") -> CatchCriterion:
-    """The catch criterion of the loop a result's columns come from: the loop whose criterion reads
-    the most variables that are all among the columns (the double pendulum's q3 tells it apart)."""
+    """The catch criterion of the loop a result's columns come from: of the loops whose criterion's
+    variables are all among the columns, the one with the most angles (a result with q3 is the
+    double pendulum's; the cart-pole's criterion reads q2 and qd2, which both plants have)."""
     names = set(columns)
     fits = [loop.catch for loop in LOOPS if all(prefix + v in names for v in loop.catch.variables())]
     if not fits:
         raise KeyError(f"no loop's catch criterion fits the columns {sorted(names)}")
-    return max(fits, key=lambda c: len(c.variables()))
+    return max(fits, key=lambda c: (len(c.angles), len(c.variables())))
