@@ -176,16 +176,16 @@ def test_nothing_points_outside_the_repository():
 
 
 def test_manual_bad_input_example():
-    """The README's bad-input example as it is written: FMPy's command line shows the FMU's refusal
-    with --debug-logging, and hides it without."""
-    example = re.search(r"^\.venv/bin/fmpy (simulate dist/CartPole\.fmu .*) --debug-logging\n# (.+)$",
-                        README.read_text(), flags=re.M)
+    """The README's bad-input example as it is written: FMPy's command line prints the FMU's
+    refusal; the FMU's informational messages only with --debug-logging."""
+    example = re.search(r"^\.venv/bin/fmpy (simulate dist/CartPole\.fmu .*)\n# (.+)$", README.read_text(), flags=re.M)
     assert example, "README has no fmpy bad-input example"
     args, message = example.group(1).split(), example.group(2)
     fmpy = Path(sys.executable).parent / "fmpy"
-    shown = subprocess.run([str(fmpy), *args, "--debug-logging"], cwd=ROOT, capture_output=True, text=True)
-    hidden = subprocess.run([str(fmpy), *args], cwd=ROOT, capture_output=True, text=True)
-    assert shown.returncode != 0 and hidden.returncode != 0
-    assert message in shown.stdout + shown.stderr
-    assert "parameter m1" not in hidden.stdout + hidden.stderr
-    assert "fmi2ExitInitializationMode failed" in hidden.stdout + hidden.stderr
+    plain = subprocess.run([str(fmpy), *args], cwd=ROOT, capture_output=True, text=True)
+    debug = subprocess.run([str(fmpy), *args, "--debug-logging"], cwd=ROOT, capture_output=True, text=True)
+    assert plain.returncode != 0 and debug.returncode != 0
+    assert message in plain.stdout + plain.stderr and message in debug.stdout + debug.stderr
+    assert "fmi2ExitInitializationMode failed" in plain.stdout + plain.stderr
+    info = "[OK] fmi2Instantiate: instance of CartPole created"
+    assert info in debug.stdout + debug.stderr and info not in plain.stdout + plain.stderr
