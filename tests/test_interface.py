@@ -416,6 +416,8 @@ def test_unchanged_rebuild_compiles_nothing(two_builds, build_tree):
     out = _build(tree, env)
     assert _compilations(log) == [], "an unchanged rebuild ran a compiler"
     assert "up to date: build/CartPole/binaries/linux64/CartPole.so" in out.stdout
+    # each binary is reported once, as what happened to it: nothing reused is said to be compiled
+    assert ": compiled " not in out.stdout, out.stdout
     assert _fmus(tree) == two_builds[1]
 
 
