@@ -134,7 +134,7 @@ def test_swings_up_from_rest_and_holds(default_runs, runner):
     assert np.ptp(r["plant.q2"]) > math.pi / 2
 
 
-# What the README states for the default loop (hanging at rest, defaults, 10 ms): the catch
+# What the README and docs/cosimulation.md state for the default loop (hanging at rest, defaults, 10 ms): the catch
 # time of each coupling to +-0.05 s (the swing-up takes a whole number of 10 ms steps; the
 # window leaves room for an integrator inside the plant that differs in the last digits) and
 # the cart's excursion below 1 m.

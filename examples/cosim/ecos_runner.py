@@ -14,7 +14,7 @@ from the inputs of the previous transfer, then every output is read and only the
 are the inputs written. The plant therefore applies f(x_{k-1}) over [t_k, t_k + h],
 the controller acts one step late, like libcosim and `examples/cosim.py --coupling
 jacobi`. Ecos counts time in doubles (t += h), not in integer nanoseconds as libcosim
-does, so the step sizes the FMUs get differ in the last bits; see the README for what
+does, so the step sizes the FMUs get differ in the last bits; see docs/cosimulation.md for what
 that gives over a swing-up.
 
 Result rows follow examples/cosim.py, recorded after initialization and after every
