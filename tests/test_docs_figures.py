@@ -67,7 +67,8 @@ def test_benchmark_page_is_the_committed_results():
     block = re.search(re.escape(bench.BEGIN) + r"\n(.*?)\n" + re.escape(bench.END), text, flags=re.S)
     assert block, "docs/benchmarks.md has no generated block"
     assert block.group(1) == bench.markdown(RESULTS).rstrip(), \
-        "docs/benchmarks.md's tables are not docs/benchmarks.json's: python build.py bench --render docs/benchmarks.json"
+        "docs/benchmarks.md's tables are not docs/benchmarks.json's: " \
+        "python build.py bench --render docs/benchmarks.json"
 
 
 def test_results_carry_what_the_tables_need():

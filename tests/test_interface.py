@@ -1,7 +1,7 @@
 """The declared interface of CartPole.fmu: what an importing tool sees before it
 runs anything. Checked against the interface contract typed into this test (names, causality,
-variability, units, start values; docs/models.md describes them), against FMPy's validator and dump, against the packaged files and
-the binary, and against the C tables generated from the XML."""
+variability, units, start values; docs/models.md describes them), against FMPy's validator and
+dump, against the packaged files and the binary, and against the C tables generated from the XML."""
 
 from __future__ import annotations
 
