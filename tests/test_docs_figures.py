@@ -160,7 +160,11 @@ def test_links_resolve(page):
 
 def test_nothing_points_outside_the_repository():
     """Code, comments and docs cite the repository's own docs, not a SPEC.md or ../shared."""
-    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    try:
+        files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                               check=True).stdout.split()
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip("not a git checkout: no list of the repository's files")
     me = Path(__file__).relative_to(ROOT).as_posix()
     hits = []
     for name in files:
