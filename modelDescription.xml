@@ -28,6 +28,8 @@
       <File name="ode_cvode_unavailable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
+      <File name="chain_plant.c"/>
+      <File name="chain_build.c"/>
       <File name="cartpole_chain.c"/>
       <File name="cartpole_model.c"/>
       <File name="model_variables.c"/>
@@ -55,6 +57,8 @@
       <File name="ode_cvode_unavailable.c"/>
       <File name="serial_chain.c"/>
       <File name="serial_chain_tangent.c"/>
+      <File name="chain_plant.c"/>
+      <File name="chain_build.c"/>
       <File name="cartpole_chain.c"/>
       <File name="cartpole_model.c"/>
       <File name="model_variables.c"/>

@@ -189,20 +189,21 @@ static const Variant variants[] = {
 #define N_VARIANTS ((int)(sizeof variants / sizeof variants[0]))
 
 static void context_init(Context *ctx) {
-    const CartPoleParameters p = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.0};   /* the defaults of docs/model.md */
-    ctx->parameters = (CfParameters){p.m1, p.m2, p.l, p.g, p.fp, p.fa};
-    if (cartpole_build_chain(&p, &ctx->chain) != &cartpole_algorithms) {
+    /* the slots of CARTPOLE_PARAMETERS: m1 m2 l g fp fa m_rod, the defaults of docs/model.md */
+    const double p[7] = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.0};
+    ctx->parameters = (CfParameters){p[0], p[1], p[2], p[3], p[4], p[5]};
+    if (chain_build(&cartpole_joints, p, &ctx->chain) != &cartpole_algorithms) {
         fprintf(stderr, "bench: the cart-pole chain does not have the cart-pole's shape\n");
         exit(2);
     }
-    const CartPoleParameters rod = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.1};   /* the defaults and a 0.1 kg rod */
-    if (cartpole_build_chain(&rod, &ctx->rod_chain) != &cartpole_rod_algorithms) {
+    const double rod[7] = {1.0, 0.5, 0.5, 9.81, 0.1, 0.01, 0.1};   /* the defaults and a 0.1 kg rod */
+    if (chain_build(&cartpole_joints, rod, &ctx->rod_chain) != &cartpole_rod_algorithms) {
         fprintf(stderr, "bench: the cart-pole chain with a rod does not have the cart-pole's rod shape\n");
         exit(2);
     }
-    const CartDoublePoleParameters dp = {.m1 = 1.0, .m2 = 0.1, .m_rod2 = 0.2, .l2 = 0.5, .m3 = 0.1, .m_rod3 = 0.2,
-                                         .l3 = 0.5, .g = 9.81, .fp = 0.1, .fa2 = 0.005, .fa3 = 0.005};
-    if (cartdoublepole_build_chain(&dp, &ctx->double_chain) != &cartdoublepole_algorithms) {
+    /* the slots of CARTDOUBLEPOLE_PARAMETERS: m1 m2 m3 m_rod2 m_rod3 l2 l3 g fp fa2 fa3, its defaults */
+    const double dp[11] = {1.0, 0.1, 0.1, 0.2, 0.2, 0.5, 0.5, 9.81, 0.1, 0.005, 0.005};
+    if (chain_build(&cartdoublepole_joints, dp, &ctx->double_chain) != &cartdoublepole_algorithms) {
         fprintf(stderr, "bench: the double pendulum's chain does not have its compiled shape\n");
         exit(2);
     }

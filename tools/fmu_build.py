@@ -57,8 +57,9 @@ def build_test_library(config: BuildConfig, out_dir: Path | None = None) -> Path
     for ctypes tests (config.build_dir/test/libmechanics.so by default)."""
     out = (out_dir or config.build_dir / "test") / "libmechanics.so"
     out.parent.mkdir(parents=True, exist_ok=True)
-    sources = [config.src / "mechanics" / "serial_chain.c", config.src / "mechanics" / "serial_chain_tangent.c"]
-    includes = [f"-I{config.src / 'mechanics'}"]
+    sources = [config.src / "mechanics" / "serial_chain.c", config.src / "mechanics" / "serial_chain_tangent.c",
+               config.src / "chain_plant" / "chain_build.c"]
+    includes = [f"-I{config.src / d}" for d in ("mechanics", "chain_plant", "framework")]
     for model in config.models:
         if model.chain:
             chain, shim = model.chain

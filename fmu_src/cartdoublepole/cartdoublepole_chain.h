@@ -1,28 +1,24 @@
 /* The double inverted pendulum on a cart as a three-joint serial chain: a prismatic cart
  * joint, a revolute hinge carrying pole 1 and a revolute hinge at the end of pole 1 carrying
- * pole 2. Each pole is a uniform rod with a point mass at its end, one rigid body. */
+ * pole 2, as a chain plant's joint list (chain_plant.h). Each pole is a uniform rod with a
+ * point mass at its end, one rigid body. */
 #ifndef CARTDOUBLEPOLE_CHAIN_H
 #define CARTDOUBLEPOLE_CHAIN_H
 
-#include "serial_chain.h"
+#include "chain_plant.h"
 
-typedef struct {
-    double m1;              /* cart */
-    double m2, m_rod2, l2;  /* pole 1: point mass at its end, rod, length */
-    double m3, m_rod3, l3;  /* pole 2 */
-    double g;
-    double fp, fa2, fa3;    /* viscous friction of the rail and of the two hinges */
-} CartDoublePoleParameters;
+/* its body parameters, in the order of their slots (the model description's, and the flat
+ * array of tests/c/cartdoublepole_shim.c) */
+#define CARTDOUBLEPOLE_PARAMETERS(X) X(m1) X(m2) X(m3) X(m_rod2) X(m_rod3) X(l2) X(l3) X(g) X(fp) X(fa2) X(fa3)
 
-/* Build the chain: joint 0 slides the cart along y1, joint 1 turns pole 1 about z2 = z1 at
- * the cart's origin (q2 = 0 upright, positive tilts toward +q1), joint 2 turns pole 2 about
- * z3 = z2 at [l2, 0, 0] of pole 1 (q3 relative to pole 1); gravity along -x0 ("x1 is up").
- * Returns the algorithms to use on it: cartdoublepole_algorithms when both rods have mass,
- * cartdoublepole_point_mass_algorithms when neither has, sc_any_shape otherwise. */
-const ScAlgorithms *cartdoublepole_build_chain(const CartDoublePoleParameters *p, SerialChain *chain);
+/* Joint 1 slides the cart along y1, joint 2 turns pole 1 about z2 = z1 at the cart's origin
+ * (q2 = 0 upright, positive tilts toward +q1), joint 3 turns pole 2 about z3 = z2 at [l2, 0, 0]
+ * of pole 1 (q3 relative to pole 1); gravity along -x0 ("x1 is up"). */
+extern const ChainJointList cartdoublepole_joints;
 
 /* The serial-chain algorithms compiled for the double pendulum's two common shapes
- * (serial_chain_recursion.h): the numbers of sc_any_shape without the branches on the shape. */
+ * (serial_chain_recursion.h): cartdoublepole_algorithms when both rods have mass,
+ * cartdoublepole_point_mass_algorithms when neither has. */
 extern const ScAlgorithms cartdoublepole_algorithms;
 extern const ScAlgorithms cartdoublepole_point_mass_algorithms;
 

@@ -3,16 +3,8 @@
 #include <math.h>
 
 #include "care.h"
-
-#define PI 3.14159265358979323846
-
-static double wrap_angle(double angle) {
-    double a = fmod(angle + PI, 2.0 * PI);
-    if (a <= 0.0) a += 2.0 * PI;
-    return a - PI;
-}
-
-static double clamp(double x, double limit) { return x > limit ? limit : x < -limit ? -limit : x; }
+#include "control_math.h"
+#include "rod_body.h"
 
 /* Inverse of the symmetric positive definite 3 x 3 matrix M by its cofactors. */
 static void invert3(const double M[3][3], double Mi[3][3]) {
@@ -34,7 +26,7 @@ static void invert3(const double M[3][3], double Mi[3][3]) {
 void double_pole_upright_linearization(const DoublePolePlant *p, double A[BALANCE_N * BALANCE_N],
                                        double B[BALANCE_N]) {
     /* Lagrangian in the absolute pole angles (q2, phi = q2 + q3), each pole summed up by its
-     * mass, first moment and inertia about its own hinge; the second pole's whole mass
+     * mass, first moment and inertia about its own hinge (rod_body.h); the second pole's whole mass
      * rides on the end of the first:
      *   mp3 = m3 + m_rod3, s3 = (m3 + m_rod3/2) l3, J3 = (m3 + m_rod3/3) l3^2,
      *   a = (m2 + m_rod2/2) l2 + mp3 l2     (first moment of everything the first hinge carries),
@@ -45,9 +37,10 @@ void double_pole_upright_linearization(const DoublePolePlant *p, double A[BALANC
      * coordinates have M_q = T'MT and the stiffness g T' diag(0, a, s3) T: */
     const double mp3 = p->m3 + p->m_rod3;
     const double mt = p->m1 + p->m2 + p->m_rod2 + mp3;
-    const double s3 = (p->m3 + 0.5 * p->m_rod3) * p->l3, J3 = (p->m3 + p->m_rod3 / 3.0) * p->l3 * p->l3;
-    const double a = (p->m2 + 0.5 * p->m_rod2 + mp3) * p->l2;
-    const double b = (p->m2 + p->m_rod2 / 3.0 + mp3) * p->l2 * p->l2;
+    const double s3 = rod_moment_mass(p->m3, p->m_rod3) * p->l3;
+    const double J3 = rod_inertia_mass(p->m3, p->m_rod3) * p->l3 * p->l3;
+    const double a = (rod_moment_mass(p->m2, p->m_rod2) + mp3) * p->l2;
+    const double b = (rod_inertia_mass(p->m2, p->m_rod2) + mp3) * p->l2 * p->l2;
     const double c = p->l2 * s3;
     const double M[3][3] = {
         {mt, a + s3, s3},

@@ -4,8 +4,9 @@
 #include <math.h>
 
 #include "balance_law.h"
+#include "cartdoublepole_rules.h"
+#include "control_math.h"
 #include "fmu_model.h"
-#include "fmu_parameters.h"
 #include "model_variables.h"
 
 typedef struct {
@@ -14,44 +15,26 @@ typedef struct {
 
 const size_t model_workspace_size = sizeof(ControllerWorkspace);
 
-/* Measured states beyond this magnitude are treated as this magnitude: far outside any
- * physical motion, and small enough that K x cannot overflow, so the force stays defined
- * (and saturated) for every finite input. */
-#define INPUT_LIMIT 1e6
-
-static double saturate(double x) { return x > INPUT_LIMIT ? INPUT_LIMIT : x < -INPUT_LIMIT ? -INPUT_LIMIT : x; }
-
-/* the plant as the controller believes it, then the law's own settings */
+/* the plant as the controller believes it (cartdoublepole_rules.h), then the law's own settings */
 static const FmuParameterRule rules[] = {
-    {"m1", VR_m1, FMU_POSITIVE, "the cart mass"},
-    {"m2", VR_m2, FMU_NON_NEGATIVE, "the point mass at the end of pole 1"},
-    {"m3", VR_m3, FMU_NON_NEGATIVE, "the point mass at the end of pole 2"},
-    {"m_rod2", VR_m_rod2, FMU_NON_NEGATIVE, "the rod mass of pole 1"},
-    {"m_rod3", VR_m_rod3, FMU_NON_NEGATIVE, "the rod mass of pole 2"},
-    {"l2", VR_l2, FMU_POSITIVE, "the length of pole 1"},
-    {"l3", VR_l3, FMU_POSITIVE, "the length of pole 2"},
-    {"fp", VR_fp, FMU_NON_NEGATIVE, "the rail friction"},
-    {"fa2", VR_fa2, FMU_NON_NEGATIVE, "the friction of the hinge of pole 1"},
-    {"fa3", VR_fa3, FMU_NON_NEGATIVE, "the friction of the hinge between the poles"},
-    {"g", VR_g, FMU_FINITE, "gravity"},
-    {"u_max", VR_u_max, FMU_POSITIVE, "the force limit"},
-    {"Q_q1", VR_Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_q2", VR_Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_q3", VR_Q_q3, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_qd1", VR_Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_qd2", VR_Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_qd3", VR_Q_qd3, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"R_tau1", VR_R_tau1, FMU_POSITIVE, "the LQR force weight"},
+    CARTDOUBLEPOLE_RULES,
+    FMU_RULE(u_max, FMU_POSITIVE, "the force limit"),
+    FMU_RULE(Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_q3, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_qd3, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(R_tau1, FMU_POSITIVE, "the LQR force weight"),
 };
+/* a pole without mass has no inertia about its hinge: the linearization is singular */
+static const FmuBodyRule bodies[] = {CARTDOUBLEPOLE_BODIES};
 
 bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
     const double *r = values->real;
     if (!fmu_check_parameters(rules, sizeof rules / sizeof rules[0], r, log)) return false;
-    /* a pole without mass has no inertia about its hinge: the linearization is singular */
-    bool ok = fmu_check_body_has_mass("pole 1", "m2", r[VR_m2], "m_rod2", r[VR_m_rod2], log);
-    ok &= fmu_check_body_has_mass("pole 2", "m3", r[VR_m3], "m_rod3", r[VR_m_rod3], log);
-    if (!ok) return false;
+    if (!fmu_check_bodies(bodies, sizeof bodies / sizeof bodies[0], r, log)) return false;
 
     const BalanceSettings s = {
         .plant = {.m1 = r[VR_m1], .m2 = r[VR_m2], .m_rod2 = r[VR_m_rod2], .l2 = r[VR_l2],
@@ -76,8 +59,8 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
     (void)outputs;   /* no states: everything it computes is an output */
     double *r = values->real;
     /* angles are wrapped inside the law, so only the position and the rates saturate */
-    const double x[BALANCE_N] = {saturate(r[VR_q1]), r[VR_q2], r[VR_q3],
-                                 saturate(r[VR_qd1]), saturate(r[VR_qd2]), saturate(r[VR_qd3])};
+    const double x[BALANCE_N] = {saturate_input(r[VR_q1]), r[VR_q2], r[VR_q3],
+                                 saturate_input(r[VR_qd1]), saturate_input(r[VR_qd2]), saturate_input(r[VR_qd3])};
     const double force = balance_law_force(&w->law, x);
     if (!isfinite(force)) {
         fmu_log_error(log, "the control law is not finite for q1 = %g, q2 = %g, q3 = %g, qd1 = %g, qd2 = %g, "

@@ -3,31 +3,24 @@
 #include <math.h>
 
 #include "care.h"
+#include "control_math.h"
+#include "rod_body.h"
 
-#define PI 3.14159265358979323846
 /* |qd2 cos q2| below this counts as resting: the energy law has no direction there */
 #define REST_RATE 1e-9
 
-double wrap_angle(double angle) {
-    double a = fmod(angle + PI, 2.0 * PI);
-    if (a <= 0.0) a += 2.0 * PI;
-    return a - PI;
-}
-
-static double clamp(double x, double limit) { return x > limit ? limit : x < -limit ? -limit : x; }
-
-/* The pendulum (tip mass and rod) as the law sees it: mass mp = m2 + m_rod, first moment
- * s = (m2 + m_rod/2) l and inertia J = (m2 + m_rod/3) l^2 about the hinge, s g its
- * potential energy upright, above the pivot. Written so that m_rod = 0 gives the
- * point-mass numbers m2, m2 l, m2 l^2, m2 g l bit for bit. */
+/* The pendulum (tip mass and rod, rod_body.h) as the law sees it: mass mp = m2 + m_rod,
+ * first moment s = (m2 + m_rod/2) l and inertia J = (m2 + m_rod/3) l^2 about the hinge, s g
+ * its potential energy upright, above the pivot. m_rod = 0 gives the point-mass numbers m2,
+ * m2 l, m2 l^2, m2 g l bit for bit. */
 static double pendulum_mass(const ControlSettings *s) { return s->m2 + s->m_rod; }
-static double first_moment(const ControlSettings *s) { return (s->m2 + 0.5 * s->m_rod) * s->l; }
-static double hinge_inertia(const ControlSettings *s) { return (s->m2 + s->m_rod / 3.0) * s->l * s->l; }
-static double upright_energy(const ControlSettings *s) { return (s->m2 + 0.5 * s->m_rod) * s->g * s->l; }
+static double moment_mass(const ControlSettings *s) { return rod_moment_mass(s->m2, s->m_rod); }
+static double inertia_mass(const ControlSettings *s) { return rod_inertia_mass(s->m2, s->m_rod); }
+static double first_moment(const ControlSettings *s) { return moment_mass(s) * s->l; }
+static double hinge_inertia(const ControlSettings *s) { return inertia_mass(s) * s->l * s->l; }
+static double upright_energy(const ControlSettings *s) { return moment_mass(s) * s->g * s->l; }
 /* J / s: the length of the simple pendulum that swings as this one does */
-static double equivalent_length(const ControlSettings *s) {
-    return s->l * ((s->m2 + s->m_rod / 3.0) / (s->m2 + 0.5 * s->m_rod));
-}
+static double equivalent_length(const ControlSettings *s) { return s->l * (inertia_mass(s) / moment_mass(s)); }
 
 bool control_law_init(ControlLaw *law, const ControlSettings *s) {
     law->s = *s;

@@ -34,9 +34,6 @@ typedef struct {
     double K[4];                          /* tau1 = -K (q1, wrap(q2), qd1, qd2) in balance */
 } ControlLaw;
 
-/* Wrap an angle into (-pi, pi]. */
-double wrap_angle(double angle);
-
 /* Design the balance gain. False when the Riccati equation has no stabilizing solution. */
 bool control_law_init(ControlLaw *law, const ControlSettings *settings);
 

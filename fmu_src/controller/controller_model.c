@@ -3,9 +3,10 @@
  * hysteresis remembers is committed at each communication step. */
 #include <math.h>
 
+#include "cartpole_rules.h"
 #include "control_law.h"
+#include "control_math.h"
 #include "fmu_model.h"
-#include "fmu_parameters.h"
 #include "model_variables.h"
 
 typedef struct {
@@ -16,48 +17,35 @@ typedef struct {
 
 const size_t model_workspace_size = sizeof(ControllerWorkspace);
 
-#define PI 3.14159265358979323846
-/* Measured states beyond this magnitude are treated as this magnitude: far outside any
- * physical motion of the cart-pole, and small enough that no term of the law overflows,
- * so the force stays defined (and saturated) for every finite input. */
-#define INPUT_LIMIT 1e6
-
-static double saturate(double x) { return x > INPUT_LIMIT ? INPUT_LIMIT : x < -INPUT_LIMIT ? -INPUT_LIMIT : x; }
-
-/* the plant as the controller believes it, then the law's own settings */
+/* the plant as the controller believes it (cartpole_rules.h), then the law's own settings */
 static const FmuParameterRule rules[] = {
-    {"m1", VR_m1, FMU_POSITIVE, "the cart mass"},
-    {"m2", VR_m2, FMU_NON_NEGATIVE, "the tip mass"},
-    {"m_rod", VR_m_rod, FMU_NON_NEGATIVE, "the rod mass"},
-    {"l", VR_l, FMU_POSITIVE, "the rod length"},
-    {"fp", VR_fp, FMU_NON_NEGATIVE, "the rail friction"},
-    {"fa", VR_fa, FMU_NON_NEGATIVE, "the hinge friction"},
-    {"g", VR_g, FMU_FINITE, "gravity"},
-    {"u_max", VR_u_max, FMU_POSITIVE, "the force limit"},
-    {"k_energy", VR_k_energy, FMU_NON_NEGATIVE, "the swing-up gain"},
-    {"a_swing", VR_a_swing, FMU_NON_NEGATIVE, "the largest swing-up acceleration"},
-    {"k_cart", VR_k_cart, FMU_NON_NEGATIVE, "the cart spring"},
-    {"d_cart", VR_d_cart, FMU_NON_NEGATIVE, "the cart damper"},
-    {"energy_margin", VR_energy_margin, FMU_NON_NEGATIVE, "the energy margin"},
-    {"kick", VR_kick, FMU_NON_NEGATIVE, "the kick"},
-    {"theta_catch", VR_theta_catch, FMU_POSITIVE, "the catch angle"},
-    {"Q_q1", VR_Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_q2", VR_Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_qd1", VR_Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"Q_qd2", VR_Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"},
-    {"R_tau1", VR_R_tau1, FMU_POSITIVE, "the LQR force weight"},
+    CARTPOLE_RULES,
+    FMU_RULE(u_max, FMU_POSITIVE, "the force limit"),
+    FMU_RULE(k_energy, FMU_NON_NEGATIVE, "the swing-up gain"),
+    FMU_RULE(a_swing, FMU_NON_NEGATIVE, "the largest swing-up acceleration"),
+    FMU_RULE(k_cart, FMU_NON_NEGATIVE, "the cart spring"),
+    FMU_RULE(d_cart, FMU_NON_NEGATIVE, "the cart damper"),
+    FMU_RULE(energy_margin, FMU_NON_NEGATIVE, "the energy margin"),
+    FMU_RULE(kick, FMU_NON_NEGATIVE, "the kick"),
+    FMU_RULE(theta_catch, FMU_POSITIVE, "the catch angle"),
+    FMU_RULE(Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"),
+    FMU_RULE(R_tau1, FMU_POSITIVE, "the LQR force weight"),
 };
+static const FmuBodyRule bodies[] = {CARTPOLE_BODIES};
 
 bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstance *log) {
     ControllerWorkspace *w = workspace;
     const double *r = values->real;
     bool ok = fmu_check_parameters(rules, sizeof rules / sizeof rules[0], r, log);
-    if (!(r[VR_theta_release] > r[VR_theta_catch] && r[VR_theta_release] <= PI)) {
+    if (!(r[VR_theta_release] > r[VR_theta_catch] && r[VR_theta_release] <= CONTROL_PI)) {
         fmu_log_error(log, "parameter theta_release = %g is invalid: it must lie in (theta_catch = %g, pi]",
                       r[VR_theta_release], r[VR_theta_catch]);
         ok = false;
     }
-    ok = ok && fmu_check_body_has_mass("the pendulum", "m2", r[VR_m2], "m_rod", r[VR_m_rod], log);
+    ok = ok && fmu_check_bodies(bodies, sizeof bodies / sizeof bodies[0], r, log);
     if (!ok) return false;
 
     const ControlSettings s = {
@@ -83,7 +71,7 @@ bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstan
     (void)outputs;   /* no states: everything it computes is an output */
     double *r = values->real;
     /* angles are wrapped inside the law, so only the rates and position saturate */
-    const double x[4] = {saturate(r[VR_q1]), r[VR_q2], saturate(r[VR_qd1]), saturate(r[VR_qd2])};
+    const double x[4] = {saturate_input(r[VR_q1]), r[VR_q2], saturate_input(r[VR_qd1]), saturate_input(r[VR_qd2])};
     double energy_error;
     const ControlMode mode = control_law_mode(&w->law, w->committed_mode, x);
     const double force = control_law_force(&w->law, mode, x, &energy_error);

@@ -42,3 +42,12 @@ bool fmu_check_body_has_mass(const char *body, const char *m_name, double m, con
                   m_name, m, rod_name, m_rod, body, m_name, rod_name);
     return false;
 }
+
+bool fmu_check_bodies(const FmuBodyRule *bodies, size_t n_bodies, const double *real, FmuInstance *log) {
+    bool ok = true;
+    for (size_t i = 0; i < n_bodies; i++) {
+        const FmuBodyRule *b = &bodies[i];
+        ok &= fmu_check_body_has_mass(b->body, b->m_name, real[b->m_vr], b->rod_name, real[b->rod_vr], log);
+    }
+    return ok;
+}

@@ -24,6 +24,10 @@ typedef struct {
     const char *meaning;    /* what the value is, the subject of the message ("the cart mass") */
 } FmuParameterRule;
 
+/* A rule as the model's variables name it: FMU_RULE(m1, FMU_POSITIVE, "the cart mass") for the
+ * Real parameter m1 (its VR_m1 of model_variables.h). */
+#define FMU_RULE(NAME, RANGE, MEANING) {#NAME, VR_##NAME, (RANGE), (MEANING)}
+
 /* Check real[rule.vr] against each rule; false (with one error per invalid value) when any fails. */
 bool fmu_check_parameters(const FmuParameterRule *rules, size_t n_rules, const double *real, FmuInstance *log);
 
@@ -32,5 +36,18 @@ bool fmu_check_parameters(const FmuParameterRule *rules, size_t n_rules, const d
  * it in the message ("the pendulum", "pole 1"). */
 bool fmu_check_body_has_mass(const char *body, const char *m_name, double m, const char *rod_name, double m_rod,
                              FmuInstance *log);
+
+/* A body of a point mass and a uniform rod, as fmu_check_body_has_mass checks it:
+ * FMU_BODY("pole 1", m2, m_rod2) for the Real parameters m2 and m_rod2. */
+typedef struct {
+    const char *body;
+    const char *m_name, *rod_name;
+    unsigned m_vr, rod_vr;
+} FmuBodyRule;
+
+#define FMU_BODY(BODY, M, ROD) {(BODY), #M, #ROD, VR_##M, VR_##ROD}
+
+/* fmu_check_body_has_mass for each body; false (with one error per body without mass) when any fails. */
+bool fmu_check_bodies(const FmuBodyRule *bodies, size_t n_bodies, const double *real, FmuInstance *log);
 
 #endif

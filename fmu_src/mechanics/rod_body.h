@@ -20,4 +20,10 @@ static inline void rod_body(double m_end, double m_rod, double l, double *mass, 
     inertia[4] = inertia[8] = I_com;
 }
 
+/* The same pole about its joint, as the point masses at its end that have its first moment
+ * and its inertia there: first moment (m_end + m_rod/2) l = rod_moment_mass * l, inertia
+ * (m_end + m_rod/3) l^2 = rod_inertia_mass * l * l; m_rod = 0 gives m_end bit for bit. */
+static inline double rod_moment_mass(double m_end, double m_rod) { return m_end + 0.5 * m_rod; }
+static inline double rod_inertia_mass(double m_end, double m_rod) { return m_end + m_rod / 3.0; }
+
 #endif

@@ -4,10 +4,9 @@
 #include "cartdoublepole_chain.h"
 #include "chain_shim.h"
 
-static const ScAlgorithms *double_pole(const double *r, SerialChain *chain) {
-    const CartDoublePoleParameters p = {.m1 = r[0], .m2 = r[1], .m3 = r[2], .m_rod2 = r[3], .m_rod3 = r[4],
-                                        .l2 = r[5], .l3 = r[6], .g = r[7], .fp = r[8], .fa2 = r[9], .fa3 = r[10]};
-    return cartdoublepole_build_chain(&p, chain);
+/* params in the slots of CARTDOUBLEPOLE_PARAMETERS, the same order */
+static const ScAlgorithms *double_pole(const double *params, SerialChain *chain) {
+    return chain_build(&cartdoublepole_joints, params, chain);
 }
 
 /* 1: the chain runs cartdoublepole_algorithms (both rods with mass), 2: the point-mass set, 0: sc_any_shape */

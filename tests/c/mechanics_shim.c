@@ -6,10 +6,9 @@
 
 #include <string.h>
 
-/* params: m1 m2 l g fp fa m_rod */
+/* params: m1 m2 l g fp fa m_rod, the slots of CARTPOLE_PARAMETERS */
 static const ScAlgorithms *cartpole(const double *params, SerialChain *chain) {
-    const CartPoleParameters p = {params[0], params[1], params[2], params[3], params[4], params[5], params[6]};
-    return cartpole_build_chain(&p, chain);
+    return chain_build(&cartpole_joints, params, chain);
 }
 
 /* 1 when the chain of these parameters runs the version compiled for the cart-pole's shape
@@ -79,7 +78,7 @@ EXPORT int shim_chain_shape(int n, const int *type, const int *axis, const doubl
 
 /* The algorithms of a chain and their tangents, by sc_any_shape (compiled = 0) or by a set
  * compiled for its shape (compiled = 1: the cart-pole's, for a chain built by
- * cartpole_build_chain from params when n = 0; else one of the three-joint shapes above).
+ * chain_build from params when n = 0; else one of the three-joint shapes above).
  * Writes, n = the chain's joints:
  *   out[0 n)   tau = ID(q, qd, qdd)         out[n 2n)  dtau along (dq, dqd, dqdd)
  *   out[2n 3n) the same without gravity     out[3n 4n) its tangent
