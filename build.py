@@ -64,8 +64,8 @@ MODELS = [
     ModelBuild(
         identifier="CartPoleController",
         xml=SRC / "controller" / "modelDescription.xml",
-        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "mechanics", SRC / "control", SRC / "plant_rules",
-                     SRC / "controller"],
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "mechanics", SRC / "control",
+                     SRC / "plant_rules", SRC / "controller"],
         doc_template=SRC / "controller" / "documentation.html",
         needs_cvode=False,
     ),
@@ -80,8 +80,8 @@ MODELS = [
     ModelBuild(
         identifier="CartDoublePoleController",
         xml=SRC / "cartdoublepole_controller" / "modelDescription.xml",
-        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "mechanics", SRC / "control", SRC / "plant_rules",
-                     SRC / "cartdoublepole_controller"],
+        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "lqr", SRC / "mechanics", SRC / "control",
+                     SRC / "plant_rules", SRC / "cartdoublepole_controller"],
         doc_template=SRC / "cartdoublepole_controller" / "documentation.html",
         needs_cvode=False,
     ),

@@ -103,15 +103,15 @@
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass (finite, &gt; 0)">
-      <Real unit="kg" start="1.0"/>
+      <Real min="0" unit="kg" start="1.0"/>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass (finite, &gt;= 0; m2 + m_rod &gt; 0)">
-      <Real unit="kg" start="0.5"/>
+      <Real min="0" unit="kg" start="0.5"/>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="l" valueReference="2" causality="parameter" variability="fixed" description="Rod length (finite, &gt; 0)">
-      <Real unit="m" start="0.5"/>
+      <Real min="0" unit="m" start="0.5"/>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="g" valueReference="3" causality="parameter" variability="fixed" description="Gravitational acceleration (finite)">
@@ -119,15 +119,15 @@
     </ScalarVariable>
     <!-- index 5 -->
     <ScalarVariable name="fp" valueReference="4" causality="parameter" variability="fixed" description="Viscous friction of the rail (finite, &gt;= 0)">
-      <Real unit="N.s/m" start="0.1"/>
+      <Real min="0" unit="N.s/m" start="0.1"/>
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="fa" valueReference="5" causality="parameter" variability="fixed" description="Viscous friction of the hinge (finite, &gt;= 0)">
-      <Real unit="N.m.s/rad" start="0.01"/>
+      <Real min="0" unit="N.m.s/rad" start="0.01"/>
     </ScalarVariable>
     <!-- index 7 -->
     <ScalarVariable name="rtol" valueReference="6" causality="parameter" variability="fixed" description="Relative tolerance of the Co-Simulation integrator (a tolerance the importer passes, fmi2SetupExperiment or fmi3EnterInitializationMode, takes precedence)">
-      <Real unit="1" start="1e-12"/>
+      <Real min="0" max="1" unit="1" start="1e-12"/>
     </ScalarVariable>
     <!-- index 8 -->
     <ScalarVariable name="q1" valueReference="7" causality="output" variability="continuous" initial="exact" description="Cart position">
@@ -203,7 +203,7 @@
     </ScalarVariable>
     <!-- index 26 -->
     <ScalarVariable name="m_rod" valueReference="24" causality="parameter" variability="fixed" description="Mass of the rod, uniform from the hinge to the tip (finite, &gt;= 0; m2 + m_rod &gt; 0)">
-      <Real unit="kg" start="0.0"/>
+      <Real min="0" unit="kg" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
 

@@ -103,31 +103,31 @@
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass (finite, &gt; 0)">
-      <Real unit="kg" start="1.0"/>
+      <Real min="0" unit="kg" start="1.0"/>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Point mass at the end of pole 1 (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
-      <Real unit="kg" start="0.1"/>
+      <Real min="0" unit="kg" start="0.1"/>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="m3" valueReference="2" causality="parameter" variability="fixed" description="Point mass at the end of pole 2 (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
-      <Real unit="kg" start="0.1"/>
+      <Real min="0" unit="kg" start="0.1"/>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="m_rod2" valueReference="3" causality="parameter" variability="fixed" description="Mass of pole 1's rod, uniform from its hinge to its end (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
-      <Real unit="kg" start="0.2"/>
+      <Real min="0" unit="kg" start="0.2"/>
     </ScalarVariable>
     <!-- index 5 -->
     <ScalarVariable name="m_rod3" valueReference="4" causality="parameter" variability="fixed" description="Mass of pole 2's rod, uniform from its hinge to its end (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
-      <Real unit="kg" start="0.2"/>
+      <Real min="0" unit="kg" start="0.2"/>
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="l2" valueReference="5" causality="parameter" variability="fixed" description="Length of pole 1, from the hinge on the cart to the hinge of pole 2 (finite, &gt; 0)">
-      <Real unit="m" start="0.5"/>
+      <Real min="0" unit="m" start="0.5"/>
     </ScalarVariable>
     <!-- index 7 -->
     <ScalarVariable name="l3" valueReference="6" causality="parameter" variability="fixed" description="Length of pole 2 (finite, &gt; 0)">
-      <Real unit="m" start="0.5"/>
+      <Real min="0" unit="m" start="0.5"/>
     </ScalarVariable>
     <!-- index 8 -->
     <ScalarVariable name="g" valueReference="7" causality="parameter" variability="fixed" description="Gravitational acceleration (finite)">
@@ -135,19 +135,19 @@
     </ScalarVariable>
     <!-- index 9 -->
     <ScalarVariable name="fp" valueReference="8" causality="parameter" variability="fixed" description="Viscous friction of the rail (finite, &gt;= 0)">
-      <Real unit="N.s/m" start="0.1"/>
+      <Real min="0" unit="N.s/m" start="0.1"/>
     </ScalarVariable>
     <!-- index 10 -->
     <ScalarVariable name="fa2" valueReference="9" causality="parameter" variability="fixed" description="Viscous friction of the hinge of pole 1 on the cart (finite, &gt;= 0)">
-      <Real unit="N.m.s/rad" start="0.005"/>
+      <Real min="0" unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
     <!-- index 11 -->
     <ScalarVariable name="fa3" valueReference="10" causality="parameter" variability="fixed" description="Viscous friction of the hinge between the poles (finite, &gt;= 0)">
-      <Real unit="N.m.s/rad" start="0.005"/>
+      <Real min="0" unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
     <!-- index 12 -->
     <ScalarVariable name="rtol" valueReference="11" causality="parameter" variability="fixed" description="Relative tolerance of the Co-Simulation integrator (a tolerance the importer passes, fmi2SetupExperiment or fmi3EnterInitializationMode, takes precedence)">
-      <Real unit="1" start="1e-12"/>
+      <Real min="0" max="1" unit="1" start="1e-12"/>
     </ScalarVariable>
     <!-- index 13 -->
     <ScalarVariable name="q1" valueReference="12" causality="output" variability="continuous" initial="exact" description="Cart position">

@@ -63,31 +63,31 @@
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass the controller is designed for (finite, &gt; 0)">
-      <Real unit="kg" start="1.0"/>
+      <Real min="0" unit="kg" start="1.0"/>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Point mass at the end of the first pole the controller is designed for (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
-      <Real unit="kg" start="0.1"/>
+      <Real min="0" unit="kg" start="0.1"/>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="m3" valueReference="2" causality="parameter" variability="fixed" description="Point mass at the end of the second pole the controller is designed for (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
-      <Real unit="kg" start="0.1"/>
+      <Real min="0" unit="kg" start="0.1"/>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="m_rod2" valueReference="3" causality="parameter" variability="fixed" description="Mass of the first pole's rod, uniform along it, the controller is designed for (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
-      <Real unit="kg" start="0.2"/>
+      <Real min="0" unit="kg" start="0.2"/>
     </ScalarVariable>
     <!-- index 5 -->
     <ScalarVariable name="m_rod3" valueReference="4" causality="parameter" variability="fixed" description="Mass of the second pole's rod, uniform along it, the controller is designed for (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
-      <Real unit="kg" start="0.2"/>
+      <Real min="0" unit="kg" start="0.2"/>
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="l2" valueReference="5" causality="parameter" variability="fixed" description="Length of the first pole the controller is designed for (finite, &gt; 0)">
-      <Real unit="m" start="0.5"/>
+      <Real min="0" unit="m" start="0.5"/>
     </ScalarVariable>
     <!-- index 7 -->
     <ScalarVariable name="l3" valueReference="6" causality="parameter" variability="fixed" description="Length of the second pole the controller is designed for (finite, &gt; 0)">
-      <Real unit="m" start="0.5"/>
+      <Real min="0" unit="m" start="0.5"/>
     </ScalarVariable>
     <!-- index 8 -->
     <ScalarVariable name="g" valueReference="7" causality="parameter" variability="fixed" description="Gravity the controller is designed for (finite)">
@@ -95,47 +95,47 @@
     </ScalarVariable>
     <!-- index 9 -->
     <ScalarVariable name="fp" valueReference="8" causality="parameter" variability="fixed" description="Rail friction the controller is designed for (finite, &gt;= 0)">
-      <Real unit="N.s/m" start="0.1"/>
+      <Real min="0" unit="N.s/m" start="0.1"/>
     </ScalarVariable>
     <!-- index 10 -->
     <ScalarVariable name="fa2" valueReference="9" causality="parameter" variability="fixed" description="Friction of the first hinge (cart to first pole) the controller is designed for (finite, &gt;= 0)">
-      <Real unit="N.m.s/rad" start="0.005"/>
+      <Real min="0" unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
     <!-- index 11 -->
     <ScalarVariable name="fa3" valueReference="10" causality="parameter" variability="fixed" description="Friction of the second hinge (first to second pole) the controller is designed for (finite, &gt;= 0)">
-      <Real unit="N.m.s/rad" start="0.005"/>
+      <Real min="0" unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
     <!-- index 12 -->
     <ScalarVariable name="u_max" valueReference="11" causality="parameter" variability="tunable" description="Actuator limit: |tau1| never exceeds it (finite, &gt; 0)">
-      <Real unit="N" start="20.0"/>
+      <Real min="0" unit="N" start="20.0"/>
     </ScalarVariable>
     <!-- index 13 -->
     <ScalarVariable name="Q_q1" valueReference="12" causality="parameter" variability="fixed" description="LQR weight on q1 (finite, &gt;= 0)">
-      <Real unit="1" start="300.0"/>
+      <Real min="0" unit="1" start="300.0"/>
     </ScalarVariable>
     <!-- index 14 -->
     <ScalarVariable name="Q_q2" valueReference="13" causality="parameter" variability="fixed" description="LQR weight on q2 (finite, &gt;= 0)">
-      <Real unit="1" start="100.0"/>
+      <Real min="0" unit="1" start="100.0"/>
     </ScalarVariable>
     <!-- index 15 -->
     <ScalarVariable name="Q_q3" valueReference="14" causality="parameter" variability="fixed" description="LQR weight on q3 (finite, &gt;= 0)">
-      <Real unit="1" start="100.0"/>
+      <Real min="0" unit="1" start="100.0"/>
     </ScalarVariable>
     <!-- index 16 -->
     <ScalarVariable name="Q_qd1" valueReference="15" causality="parameter" variability="fixed" description="LQR weight on qd1 (finite, &gt;= 0)">
-      <Real unit="1" start="1.0"/>
+      <Real min="0" unit="1" start="1.0"/>
     </ScalarVariable>
     <!-- index 17 -->
     <ScalarVariable name="Q_qd2" valueReference="16" causality="parameter" variability="fixed" description="LQR weight on qd2 (finite, &gt;= 0)">
-      <Real unit="1" start="1.0"/>
+      <Real min="0" unit="1" start="1.0"/>
     </ScalarVariable>
     <!-- index 18 -->
     <ScalarVariable name="Q_qd3" valueReference="17" causality="parameter" variability="fixed" description="LQR weight on qd3 (finite, &gt;= 0)">
-      <Real unit="1" start="1.0"/>
+      <Real min="0" unit="1" start="1.0"/>
     </ScalarVariable>
     <!-- index 19 -->
     <ScalarVariable name="R_tau1" valueReference="18" causality="parameter" variability="fixed" description="LQR weight on tau1 (finite, &gt; 0)">
-      <Real unit="1" start="0.5"/>
+      <Real min="0" unit="1" start="0.5"/>
     </ScalarVariable>
     <!-- index 20 -->
     <ScalarVariable name="q1" valueReference="19" causality="input" variability="continuous" description="Cart position (from the plant)">

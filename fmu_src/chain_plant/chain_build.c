@@ -14,7 +14,8 @@ const ScAlgorithms *chain_build(const ChainJointList *joints, const double *p, S
         double mass = p[J->mass], com[3], inertia[9];
         const bool pole = J->length != CHAIN_NONE;
         /* a pole as one rigid body; with rod_mass = 0 exactly the point mass at its end */
-        if (pole) rod_body(p[J->mass], J->rod_mass == CHAIN_NONE ? 0.0 : p[J->rod_mass], p[J->length], &mass, com, inertia);
+        const double rod_mass = J->rod_mass == CHAIN_NONE ? 0.0 : p[J->rod_mass];
+        if (pole) rod_body(p[J->mass], rod_mass, p[J->length], &mass, com, inertia);
         sc_add_joint(chain, J->type, J->axis, J->R0, offset, mass, pole ? com : NULL, pole ? inertia : NULL,
                      p[J->damping]);
     }
