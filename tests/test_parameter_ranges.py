@@ -1,5 +1,6 @@
-"""The parameter rules in C (FMU_RULE of fmu_parameters.h, in each model's *_model.c and the plant
-rules of fmu_src/plant_rules/ it includes) against the min/max of the model's XML, all four models:
+"""The parameter rules in C (the FmuParameterRule table of each model's *_model.c, with the plant
+rules of fmu_src/plant_rules/ and fmu_src/control/ it includes, as the C preprocessor expands them)
+against the min/max of the model's XML, all four models:
 each rule's range is what its Real states (min="0" for a value that must be > 0 or >= 0, min="0"
 max="1" for a tolerance in (0, 1), neither for a value that need only be finite), and no XML
 range is without a rule that enforces it. The FMU refuses what the XML excludes (and, where FMI
@@ -8,29 +9,36 @@ cannot say it, a little more: > 0 is stated as min="0")."""
 from __future__ import annotations
 
 import re
+import subprocess
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import pytest
 
+import codegen
 from conftest import build_module
 
-ROOT = Path(__file__).resolve().parents[1]
-RULES_DIR = ROOT / "fmu_src" / "plant_rules"
 BOUNDS = {"FMU_POSITIVE": {"min": "0"}, "FMU_NON_NEGATIVE": {"min": "0"},
           "FMU_OPEN_UNIT": {"min": "0", "max": "1"}, "FMU_FINITE": {}}
 MODELS = build_module().MODELS
 
 
-def c_rules(model) -> dict[str, str]:
-    """name -> FMU_ range of every FMU_RULE the model's own C file states or includes."""
-    (source,) = model.folder.glob("*_model.c")
-    text = source.read_text()
-    for header in re.findall(r'#include "(\w+_rules\.h)"', text):
-        text += (RULES_DIR / header).read_text()
-    rules = re.findall(r"FMU_RULE\((\w+), (FMU_\w+),", text)
-    assert len(rules) == len({name for name, _ in rules}), f"{source.name}: a parameter with two rules"
-    return dict(rules)
+_rules: dict = {}
+
+
+def c_rules(model, tmp_path_factory) -> dict[str, str]:
+    """name -> FMU_ range of every rule of the model's own C file, macros expanded."""
+    if model.identifier not in _rules:
+        (source,) = model.folder.glob("*_model.c")
+        gen = tmp_path_factory.mktemp(model.identifier)
+        codegen.generate(model.xml, gen)
+        includes = [f"-I{d}" for d in [gen, *model.source_dirs]]
+        expanded = subprocess.run(["cc", "-E", "-P", *includes, str(source)], check=True, capture_output=True,
+                                  text=True).stdout
+        (table,) = re.findall(r"FmuParameterRule rules\[\] = \{(.*?)\};", expanded, re.S)
+        rules = re.findall(r'\{"(\w+)", \d+u, \((FMU_\w+)\), \(', table)
+        assert len(rules) == len({name for name, _ in rules}), f"{source.name}: a parameter with two rules"
+        _rules[model.identifier] = dict(rules)
+    return _rules[model.identifier]
 
 
 def xml_bounds(model) -> dict[str, dict[str, str]]:
@@ -44,8 +52,8 @@ def xml_bounds(model) -> dict[str, dict[str, str]]:
 
 
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.identifier)
-def test_each_rule_is_the_xml_range(model):
-    rules, bounds = c_rules(model), xml_bounds(model)
+def test_each_rule_is_the_xml_range(model, tmp_path_factory):
+    rules, bounds = c_rules(model, tmp_path_factory), xml_bounds(model)
     assert len(rules) >= 8, rules   # the parse found the rules
     for name, range_ in rules.items():
         assert name in bounds, f"{model.identifier}: rule for {name}, which the XML does not have"
@@ -53,15 +61,15 @@ def test_each_rule_is_the_xml_range(model):
 
 
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.identifier)
-def test_no_xml_range_without_a_rule(model):
-    rules = c_rules(model)
+def test_no_xml_range_without_a_rule(model, tmp_path_factory):
+    rules = c_rules(model, tmp_path_factory)
     unenforced = [name for name, b in xml_bounds(model).items() if b and name not in rules]
     assert unenforced == [], f"{model.identifier}: XML ranges no C rule enforces: {unenforced}"
 
 
-def test_a_plant_and_its_controller_share_the_plant_rules():
+def test_a_plant_and_its_controller_share_the_plant_rules(tmp_path_factory):
     """The controllers believe in their plants: the same rules, from the same header."""
-    by_id = {m.identifier: c_rules(m) for m in MODELS}
+    by_id = {m.identifier: c_rules(m, tmp_path_factory) for m in MODELS}
     for plant, controller in [("CartPole", "CartPoleController"), ("CartDoublePole", "CartDoublePoleController")]:
         shared = {k: v for k, v in by_id[plant].items() if k != "rtol"}
         assert shared.items() <= by_id[controller].items(), (plant, controller)

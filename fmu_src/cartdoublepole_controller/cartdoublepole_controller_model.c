@@ -6,6 +6,7 @@
 #include "balance_law.h"
 #include "cartdoublepole_rules.h"
 #include "control_math.h"
+#include "control_rules.h"
 #include "fmu_model.h"
 #include "model_variables.h"
 
@@ -17,15 +18,10 @@ const size_t model_workspace_size = sizeof(ControllerWorkspace);
 
 /* the plant as the controller believes it (cartdoublepole_rules.h), then the law's own settings */
 static const FmuParameterRule rules[] = {
-    CARTDOUBLEPOLE_RULES,
-    FMU_RULE(u_max, FMU_POSITIVE, "the force limit"),
-    FMU_RULE(Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_q3, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_qd3, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(R_tau1, FMU_POSITIVE, "the LQR force weight"),
+    CARTDOUBLEPOLE_RULES, CONTROL_FORCE_LIMIT_RULE,
+    LQR_STATE_WEIGHT_RULE(Q_q1), LQR_STATE_WEIGHT_RULE(Q_q2), LQR_STATE_WEIGHT_RULE(Q_q3),
+    LQR_STATE_WEIGHT_RULE(Q_qd1), LQR_STATE_WEIGHT_RULE(Q_qd2), LQR_STATE_WEIGHT_RULE(Q_qd3),
+    LQR_FORCE_WEIGHT_RULE,
 };
 /* a pole without mass has no inertia about its hinge: the linearization is singular */
 static const FmuBodyRule bodies[] = {CARTDOUBLEPOLE_BODIES};

@@ -6,6 +6,7 @@
 #include "cartpole_rules.h"
 #include "control_law.h"
 #include "control_math.h"
+#include "control_rules.h"
 #include "fmu_model.h"
 #include "model_variables.h"
 
@@ -20,7 +21,7 @@ const size_t model_workspace_size = sizeof(ControllerWorkspace);
 /* the plant as the controller believes it (cartpole_rules.h), then the law's own settings */
 static const FmuParameterRule rules[] = {
     CARTPOLE_RULES,
-    FMU_RULE(u_max, FMU_POSITIVE, "the force limit"),
+    CONTROL_FORCE_LIMIT_RULE,
     FMU_RULE(k_energy, FMU_NON_NEGATIVE, "the swing-up gain"),
     FMU_RULE(a_swing, FMU_NON_NEGATIVE, "the largest swing-up acceleration"),
     FMU_RULE(k_cart, FMU_NON_NEGATIVE, "the cart spring"),
@@ -28,11 +29,8 @@ static const FmuParameterRule rules[] = {
     FMU_RULE(energy_margin, FMU_NON_NEGATIVE, "the energy margin"),
     FMU_RULE(kick, FMU_NON_NEGATIVE, "the kick"),
     FMU_RULE(theta_catch, FMU_POSITIVE, "the catch angle"),
-    FMU_RULE(Q_q1, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_q2, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_qd1, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(Q_qd2, FMU_NON_NEGATIVE, "an LQR state weight"),
-    FMU_RULE(R_tau1, FMU_POSITIVE, "the LQR force weight"),
+    LQR_STATE_WEIGHT_RULE(Q_q1), LQR_STATE_WEIGHT_RULE(Q_q2), LQR_STATE_WEIGHT_RULE(Q_qd1),
+    LQR_STATE_WEIGHT_RULE(Q_qd2), LQR_FORCE_WEIGHT_RULE,
 };
 static const FmuBodyRule bodies[] = {CARTPOLE_BODIES};
 
