@@ -49,11 +49,18 @@ code, pre {{ background: #f4f4f4; }}
 """
 
 
+# {{CVODE_LICENCE}} of a template: the notice of the plants, whose binaries link CVODE
+CVODE_LICENCE = """<h2>Licences</h2>
+<p>CVODE is part of SUNDIALS, Copyright (c) 2002-2022, Lawrence Livermore National Security and Southern
+Methodist University, distributed under the BSD 3-Clause licence: see <code>licenses/</code>.</p>"""
+
+
 def render(template: Path, model: codegen.Model, xml_path: Path | None = None) -> str:
     body = template.read_text()
     if body.startswith("<!--"):   # the note to the reader of the template, not of the page
         body = body[body.index("-->") + 4:]
     body = body.replace("{{VARIABLES}}", variable_table(model, xml_path)).replace("{{GUID}}", html.escape(model.guid))
+    body = body.replace("{{CVODE_LICENCE}}", CVODE_LICENCE)
     return PAGE.format(title=html.escape(f"{model.identifier} FMU"), body=body)
 
 
