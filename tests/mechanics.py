@@ -113,7 +113,7 @@ class Mechanics:
 
     @staticmethod
     def _chain_arrays(chain: dict | None) -> list:
-        if chain is None:   # the cart-pole of `params`, built by cartpole_build_chain
+        if chain is None:   # the cart-pole of `params`, built by chain_build from cartpole_joints
             z = np.zeros(9)
             return [0, np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.int32), z, z, z, z, z, z, z]
         n = len(chain["type"])

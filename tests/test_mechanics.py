@@ -127,7 +127,7 @@ def test_forward_dynamics_inverts_inverse_dynamics(mech):
 
 
 def test_every_valid_cartpole_runs_the_code_compiled_for_its_shape(mech):
-    """cartpole_build_chain hands the FMU the version compiled for the cart-pole's shape
+    """chain_build hands the FMU the version compiled for the cart-pole's shape
     whenever the parameters are valid (the FMU refuses l <= 0), and the general one for a
     chain of another shape (l = 0 puts the pole's mass at the hinge)."""
     rng = np.random.default_rng(11)
@@ -398,7 +398,7 @@ def chain_of_shape(rng, shape) -> dict:
 
 def tangent_cases(seed: int, count: int):
     """(name, chain or None, params, state and direction): the cart-pole's two shapes (chain
-    None: built by cartpole_build_chain), the three compiled three-joint shapes, and general
+    None: built by chain_build from cartpole_joints), the three compiled three-joint shapes, and general
     chains of any shape."""
     rng = np.random.default_rng(seed)
     for k in range(count):
