@@ -142,7 +142,7 @@ def closed_form(p, q, qd, tau):
 
 def started(unzipped, parameters: dict, log=None):
     from fmpy import read_model_description
-    md = read_model_description(unzipped / "modelDescription.xml")
+    md = read_model_description(str(unzipped))
     fmu, log = instantiate("ME", md, str(unzipped), logger=log or LogCapture())
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
