@@ -55,9 +55,9 @@ void chain_plant_log_not_positive_definite(const ChainPlant *plant, const double
     fmu_log_error(log, "the mass matrix is not positive definite at %s", text);
 }
 
-void chain_plant_log_not_finite(const ChainPlant *plant, const double *x, const double *tau, FmuInstance *log) {
+void chain_plant_log_not_finite(const ChainPlant *plant, const double *x, const double *r, FmuInstance *log) {
     char text[1024];
-    states_and_inputs(plant, x, tau, text, sizeof text);
+    states_and_inputs(plant, x, r + plant->tau_vr, text, sizeof text);
     fmu_log_error(log, "the result is not finite (%s)", text);
 }
 

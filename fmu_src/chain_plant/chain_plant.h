@@ -135,17 +135,18 @@ typedef struct {
 bool chain_plant_apply_parameters(const ChainPlant *plant, ChainWorkspace *w, const double *real,
                                   FmuInstance *log);
 
-/* the messages of the hot path's refusals, naming the states (and inputs) */
+/* the messages of the hot path's refusals, naming the states x (and the inputs, of the Real values r) */
 void chain_plant_log_not_positive_definite(const ChainPlant *plant, const double *x, FmuInstance *log);
-void chain_plant_log_not_finite(const ChainPlant *plant, const double *x, const double *tau, FmuInstance *log);
+void chain_plant_log_not_finite(const ChainPlant *plant, const double *x, const double *r, FmuInstance *log);
 
 /* ---- the hot path, inlined into the plant's hooks, where `plant` is a constant ---- */
 
-/* dx = (qd, qdd) at x = (q, qd) with the inputs tau; false, after logging, when M is not
- * positive definite or a result is not finite (dx untouched) */
-static inline bool chain_plant_derivatives(const ChainPlant *plant, ChainWorkspace *w, const double *tau,
+/* dx = (qd, qdd) at x = (q, qd) with the inputs of the Real values r; false, after logging,
+ * when M is not positive definite or a result is not finite (dx untouched) */
+static inline bool chain_plant_derivatives(const ChainPlant *plant, ChainWorkspace *w, const double *r,
                                            const double *x, double *dx, FmuInstance *log) {
     const int n = plant->n;
+    const double *tau = r + plant->tau_vr;
     double qdd[SC_MAX_JOINTS];
     if (!w->algorithms->forward_dynamics(&w->chain, &w->data, x, x + n, tau, qdd)) {
         chain_plant_log_not_positive_definite(plant, x, log);
@@ -155,7 +156,7 @@ static inline bool chain_plant_derivatives(const ChainPlant *plant, ChainWorkspa
     bool finite = true;
     for (int i = 0; i < n; i++) finite = finite && isfinite(qdd[i]);
     if (!finite) {
-        chain_plant_log_not_finite(plant, x, tau, log);
+        chain_plant_log_not_finite(plant, x, r, log);
         return false;
     }
     for (int i = 0; i < n; i++) {
@@ -170,9 +171,9 @@ static inline bool chain_plant_derivatives(const ChainPlant *plant, ChainWorkspa
 static inline bool chain_plant_calculate(const ChainPlant *plant, ChainWorkspace *w, double *r, bool outputs,
                                          FmuInstance *log) {
     const int n = plant->n;
-    const double *x = r + plant->q_vr, *tau = r + plant->tau_vr;
+    const double *x = r + plant->q_vr;
     double dx[2 * SC_MAX_JOINTS], tip[CHAIN_MAX_TIPS][3], energy = 0.0;
-    if (!chain_plant_derivatives(plant, w, tau, x, dx, log)) return false;
+    if (!chain_plant_derivatives(plant, w, r, x, dx, log)) return false;
     if (outputs) {
         bool finite = true;
         for (int k = 0; k < plant->n_tips; k++) {
@@ -183,7 +184,7 @@ static inline bool chain_plant_calculate(const ChainPlant *plant, ChainWorkspace
         }
         energy = w->algorithms->energy(&w->chain, &w->data, x + n);
         if (!(finite && isfinite(energy))) {
-            chain_plant_log_not_finite(plant, x, tau, log);
+            chain_plant_log_not_finite(plant, x, r, log);
             return false;
         }
     }

@@ -16,7 +16,7 @@ bool model_apply_parameters(void *workspace, const FmuValues *values, FmuInstanc
 }
 
 bool model_derivatives(void *workspace, const FmuValues *values, const double *x, double *dx, FmuInstance *log) {
-    return chain_plant_derivatives(&chain_plant, workspace, values->real + chain_plant.tau_vr, x, dx, log);
+    return chain_plant_derivatives(&chain_plant, workspace, values->real, x, dx, log);
 }
 
 bool model_calculate(void *workspace, FmuValues *values, bool outputs, FmuInstance *log) {
