@@ -9,57 +9,11 @@
   numberOfEventIndicators="0">
 
   <ModelExchange modelIdentifier="CartPole" completedIntegratorStepNotNeeded="true"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
-    <SourceFiles>
-      <File name="fmi2_api.c"/>
-      <File name="fmu_instance.c"/>
-      <File name="fmu_log.c"/>
-      <File name="fmu_life_cycle.c"/>
-      <File name="fmu_values.c"/>
-      <File name="fmu_parameters.c"/>
-      <File name="fmu_update.c"/>
-      <File name="fmu_partial_derivatives.c"/>
-      <File name="fmu_model_exchange.c"/>
-      <File name="fmu_co_simulation.c"/>
-      <File name="fmu_integration.c"/>
-      <File name="fmu_state.c"/>
-      <File name="fmu_snapshot.c"/>
-      <File name="ode_explicit.c"/>
-      <File name="ode_cvode_unavailable.c"/>
-      <File name="serial_chain.c"/>
-      <File name="serial_chain_tangent.c"/>
-      <File name="cartpole_chain.c"/>
-      <File name="cartpole_model.c"/>
-      <File name="model_variables.c"/>
-    </SourceFiles>
-  </ModelExchange>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
 
   <CoSimulation modelIdentifier="CartPole" canHandleVariableCommunicationStepSize="true"
     canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
-    <SourceFiles>
-      <File name="fmi2_api.c"/>
-      <File name="fmu_instance.c"/>
-      <File name="fmu_log.c"/>
-      <File name="fmu_life_cycle.c"/>
-      <File name="fmu_values.c"/>
-      <File name="fmu_parameters.c"/>
-      <File name="fmu_update.c"/>
-      <File name="fmu_partial_derivatives.c"/>
-      <File name="fmu_model_exchange.c"/>
-      <File name="fmu_co_simulation.c"/>
-      <File name="fmu_integration.c"/>
-      <File name="fmu_state.c"/>
-      <File name="fmu_snapshot.c"/>
-      <File name="ode_explicit.c"/>
-      <File name="ode_cvode_unavailable.c"/>
-      <File name="serial_chain.c"/>
-      <File name="serial_chain_tangent.c"/>
-      <File name="cartpole_chain.c"/>
-      <File name="cartpole_model.c"/>
-      <File name="model_variables.c"/>
-    </SourceFiles>
-  </CoSimulation>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
 
   <UnitDefinitions>
     <Unit name="1"/>
@@ -97,107 +51,81 @@
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01"/>
 
   <ModelVariables>
-    <!-- index 1 -->
     <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass (finite, &gt; 0)">
       <Real unit="kg" start="1.0"/>
     </ScalarVariable>
-    <!-- index 2 -->
     <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass (finite, &gt;= 0; m2 + m_rod &gt; 0)">
       <Real unit="kg" start="0.5"/>
     </ScalarVariable>
-    <!-- index 3 -->
     <ScalarVariable name="l" valueReference="2" causality="parameter" variability="fixed" description="Rod length (finite, &gt; 0)">
       <Real unit="m" start="0.5"/>
     </ScalarVariable>
-    <!-- index 4 -->
     <ScalarVariable name="g" valueReference="3" causality="parameter" variability="fixed" description="Gravitational acceleration (finite)">
       <Real unit="m/s2" start="9.81"/>
     </ScalarVariable>
-    <!-- index 5 -->
     <ScalarVariable name="fp" valueReference="4" causality="parameter" variability="fixed" description="Viscous friction of the rail (finite, &gt;= 0)">
       <Real unit="N.s/m" start="0.1"/>
     </ScalarVariable>
-    <!-- index 6 -->
     <ScalarVariable name="fa" valueReference="5" causality="parameter" variability="fixed" description="Viscous friction of the hinge (finite, &gt;= 0)">
       <Real unit="N.m.s/rad" start="0.01"/>
     </ScalarVariable>
-    <!-- index 7 -->
     <ScalarVariable name="rtol" valueReference="6" causality="parameter" variability="fixed" description="Relative tolerance of the Co-Simulation integrator (a tolerance the importer passes, fmi2SetupExperiment or fmi3EnterInitializationMode, takes precedence)">
       <Real unit="1" start="1e-12"/>
     </ScalarVariable>
-    <!-- index 8 -->
     <ScalarVariable name="q1" valueReference="7" causality="output" variability="continuous" initial="exact" description="Cart position">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <!-- index 9 -->
     <ScalarVariable name="q2" valueReference="8" causality="output" variability="continuous" initial="exact" description="Pendulum angle, 0 = upright, positive tilts the tip toward +q1">
       <Real unit="rad" start="0.1"/>
     </ScalarVariable>
-    <!-- index 10 -->
     <ScalarVariable name="qd1" valueReference="9" causality="output" variability="continuous" initial="exact" description="Cart velocity">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <!-- index 11 -->
     <ScalarVariable name="qd2" valueReference="10" causality="output" variability="continuous" initial="exact" description="Pendulum angular velocity">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 12 -->
     <ScalarVariable name="der(q1)" valueReference="11" causality="local" variability="continuous" description="Derivative of q1">
       <Real unit="m/s" derivative="8"/>
     </ScalarVariable>
-    <!-- index 13 -->
     <ScalarVariable name="der(q2)" valueReference="12" causality="local" variability="continuous" description="Derivative of q2">
       <Real unit="rad/s" derivative="9"/>
     </ScalarVariable>
-    <!-- index 14 -->
     <ScalarVariable name="der(qd1)" valueReference="13" causality="local" variability="continuous" description="Cart acceleration">
       <Real unit="m/s2" derivative="10"/>
     </ScalarVariable>
-    <!-- index 15 -->
     <ScalarVariable name="der(qd2)" valueReference="14" causality="local" variability="continuous" description="Pendulum angular acceleration">
       <Real unit="rad/s2" derivative="11"/>
     </ScalarVariable>
-    <!-- index 16 -->
     <ScalarVariable name="tau1" valueReference="15" causality="input" variability="continuous" description="Force on the cart">
       <Real unit="N" start="0"/>
     </ScalarVariable>
-    <!-- index 17 -->
     <ScalarVariable name="tau2" valueReference="16" causality="input" variability="continuous" description="Torque at the hinge">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
-    <!-- index 18 -->
     <ScalarVariable name="E" valueReference="17" causality="output" variability="continuous" initial="calculated" description="Total mechanical energy, potential zero at the pivot height">
       <Real unit="J"/>
     </ScalarVariable>
-    <!-- index 19 -->
     <ScalarVariable name="tip_x" valueReference="18" causality="output" variability="continuous" initial="calculated" description="Horizontal tip position, q1 + l*sin(q2)">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 20 -->
     <ScalarVariable name="tip_y" valueReference="19" causality="output" variability="continuous" initial="calculated" description="Tip height above the pivot, l*cos(q2)">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 21 -->
     <ScalarVariable name="q1_start" valueReference="20" causality="parameter" variability="fixed" description="Initial cart position (finite): q1 takes it at initialization; before initialization q1 and q1_start are one value, setting either sets both">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <!-- index 22 -->
     <ScalarVariable name="q2_start" valueReference="21" causality="parameter" variability="fixed" description="Initial pendulum angle (finite): q2 takes it at initialization; before initialization q2 and q2_start are one value, setting either sets both">
       <Real unit="rad" start="0.1"/>
     </ScalarVariable>
-    <!-- index 23 -->
     <ScalarVariable name="qd1_start" valueReference="22" causality="parameter" variability="fixed" description="Initial cart velocity (finite): qd1 takes it at initialization; before initialization qd1 and qd1_start are one value, setting either sets both">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <!-- index 24 -->
     <ScalarVariable name="qd2_start" valueReference="23" causality="parameter" variability="fixed" description="Initial pendulum angular velocity (finite): qd2 takes it at initialization; before initialization qd2 and qd2_start are one value, setting either sets both">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 25 -->
     <ScalarVariable name="integrator" valueReference="0" causality="parameter" variability="fixed" description="Co-Simulation integrator: 1 = explicit (Dormand-Prince 5(4), default), 2 = cvode (CVODE BDF, for stiff parameter sets)">
       <Enumeration declaredType="Integrator" start="1"/>
     </ScalarVariable>
-    <!-- index 26 -->
     <ScalarVariable name="m_rod" valueReference="24" causality="parameter" variability="fixed" description="Mass of the rod, uniform from the hinge to the tip (finite, &gt;= 0; m2 + m_rod &gt; 0)">
       <Real unit="kg" start="0.0"/>
     </ScalarVariable>

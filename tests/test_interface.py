@@ -21,6 +21,7 @@ from fmpy.validation import validate_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
+import fmu_build  # noqa: E402
 import provenance  # noqa: E402
 
 GEN_HEADER = ROOT / "build" / "CartPole" / "gen" / "model_variables.h"
@@ -262,15 +263,19 @@ def test_fmu_contents(fmu_path, xml_root):
     with zipfile.ZipFile(fmu_path) as z:
         names = set(z.namelist())
         assert z.testzip() is None
-        # the repository's XML, with the generation date stamped at packaging (tools/provenance.py)
-        assert z.read("modelDescription.xml") == provenance.stamp((ROOT / "modelDescription.xml").read_bytes())
+        packaged = z.read("modelDescription.xml")
         documentation = z.read("documentation/index.html").decode()
         licences = [n for n in names if n.startswith("documentation/licenses/") and "SUNDIALS" in n]
         licence_text = b"".join(z.read(n) for n in licences).decode(errors="replace")
     assert "modelDescription.xml" in names
     assert "binaries/linux64/CartPole.so" in names
     assert "documentation/index.html" in names
-    declared = {f.get("name") for f in xml_root.find("ModelExchange").iter("File")}
+    listed = [f.get("name") for f in xml_root.find("ModelExchange").iter("File")]
+    # the repository's XML, with the sources listed and the generation date stamped at packaging
+    # (tools/fmu_build.py, tools/provenance.py)
+    assert packaged == provenance.stamp(fmu_build.packaged_description((ROOT / "modelDescription.xml").read_bytes(),
+                                                                       listed))
+    declared = set(listed)
     assert {f"sources/{n}" for n in declared} <= names, "every <SourceFiles> entry is shipped"
     assert {n for n in names if n.startswith("sources/") and n.endswith(".c")} == {f"sources/{n}" for n in declared}
     assert "<html" in documentation.lower() and "CartPole" in documentation

@@ -28,13 +28,12 @@ def test_binaries_link_cvode_where_sources_list_its_stand_in(tmp_path):
         assert (ROOT / "fmu_src" / "framework" / name).exists()
 
 
-def test_xml_lists_the_explicit_integrator_and_the_cvode_stand_in():
-    """Both interfaces of every model: the default integrator travels as source, CVODE does not."""
+def test_sources_have_the_explicit_integrator_and_the_cvode_stand_in(tmp_path):
+    """Every model: the default integrator travels as source, CVODE does not."""
     assert len(build.MODELS) >= 3
-    for xml in (model.xml for model in build.MODELS):
-        text = xml.read_text()
-        assert text.count('<File name="ode_explicit.c"/>') == text.count('<File name="ode_cvode_unavailable.c"/>')
-        assert text.count('<File name="ode_explicit.c"/>') >= 1 and "ode_cvode.c" not in text
+    for model in build.MODELS:
+        names = [p.name for p in model.sources(tmp_path)]
+        assert "ode_explicit.c" in names and "ode_cvode_unavailable.c" in names and "ode_cvode.c" not in names
 
 
 @pytest.mark.parametrize("choice, have_cross, expected", [
@@ -53,11 +52,12 @@ def test_win64_without_the_cross_compiler_is_an_error(monkeypatch):
         portability.platforms(argparse.Namespace(platform="win64"))
 
 
-def test_fmi3_sources_exchange_only_the_api():
-    fmi2 = ["fmi2_api.c", "fmu_instance.c", "ode_explicit.c", "model_variables.c"]
-    assert fmi3_description.api_sources(fmi2) == ["fmi3_api.c", "fmu_instance.c", "ode_explicit.c", "model_variables.c"]
-    with pytest.raises(fmi3_description.ModelDescriptionError):
-        fmi3_description.api_sources(["fmu_instance.c"])
+def test_fmi3_sources_exchange_only_the_api(tmp_path):
+    config = argparse.Namespace(src=ROOT / "fmu_src")   # fmi3_model reads config.src only
+    for model in build.MODELS:
+        fmi2 = [p.name for p in model.sources(tmp_path)]
+        fmi3 = [p.name for p in portability.fmi3_model(config, model).sources(tmp_path)]
+        assert "fmi2_api.c" in fmi2 and fmi3 == ["fmi3_api.c" if n == "fmi2_api.c" else n for n in fmi2]
 
 
 def _variant(tmp_path: Path, old: str, new: str) -> Path:

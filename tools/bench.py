@@ -80,9 +80,8 @@ def compile_bench(config: BuildConfig) -> Path:
     chains (ModelBuild.chain), with the flags of the shipped binary (CVODE linked in)."""
     model = config.model("CartPole")
     gen_dir = OUT / "gen"
-    parsed = codegen.generate(model.xml, gen_dir)
-    sources = portability.binary_sources(portability.model_sources(config, model, parsed.source_files, gen_dir),
-                                         model.needs_cvode)
+    codegen.generate(model.xml, gen_dir)
+    sources = portability.binary_sources(model.sources(gen_dir), model.needs_cvode)
     sundials_include, archives = toolchain.sundials()
     chains = [other.folder / other.chain[0] for other in config.models if other.chain and other is not model]
     includes = [f"-I{d}" for d in [BENCH_SRC, gen_dir, *model.source_dirs, *(c.parent for c in chains),

@@ -22,6 +22,12 @@ SRC = ROOT / "fmu_src"
 CFLAGS = ("-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
 # what an FMU binary may need at run time
 ALLOWED_RUNTIME_LIBS = frozenset({"libc.so.6", "libm.so.6", "linux-vdso.so.1", "ld-linux-x86-64.so.2"})
+# the variable table tools/codegen.py generates from the XML, compiled with the sources
+GENERATED_SOURCE = "model_variables.c"
+# SUNDIALS cannot travel as source: a source build compiles CVODE's stand-in, the shipped binaries
+# the integrator in its place (portability.binary_sources)
+CVODE_INTEGRATOR = "ode_cvode.c"
+CVODE_STAND_IN = "ode_cvode_unavailable.c"
 
 
 class BuildError(RuntimeError):
@@ -44,6 +50,21 @@ class ModelBuild:
     def folder(self) -> Path:
         """The model's own source folder (the last of its source folders)."""
         return self.source_dirs[-1]
+
+    def sources(self, gen_dir: Path) -> list[Path]:
+        """What a source build of the model compiles, which its packaged XML lists (FMI 2.0
+        <SourceFiles>, FMI 3.0 sources/buildDescription.xml): every C file of its source folders,
+        folder by folder, names sorted, but the CVODE integrator (its stand-in is among them), then
+        the variable table generated into gen_dir. A new file in a source folder needs no list.
+        sources/ is one folder, so a name may be in one source folder only."""
+        paths = [p for d in self.source_dirs for p in sorted(d.glob("*.c")) if p.name != CVODE_INTEGRATOR]
+        paths.append(gen_dir / GENERATED_SOURCE)
+        names = [p.name for p in paths]
+        twice = sorted({name for name in names if names.count(name) > 1})
+        if twice:
+            raise BuildError(f"{self.identifier}: {', '.join(twice)} in more than one of its source folders "
+                             f"({', '.join(str(d) for d in self.source_dirs)}): the FMU's sources/ is one folder")
+        return paths
 
 
 def say(message: str) -> None:

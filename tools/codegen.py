@@ -6,6 +6,11 @@ turns it into two files the C code compiles against:
 
 - ``model_variables.h``: one ``VR_<name>`` constant per variable;
 - ``model_variables.c``: the ``FmuModelInfo`` table (see fmu_src/framework/fmu_model.h).
+
+What is not typed by hand in the repository's XML is refused there: ``SourceFiles`` (the
+build lists them in the packaged XML, tools/fmu_build.py) and ``<!-- index N -->`` comments
+(a variable's index is its position; tools/model_structure.py checks the ModelStructure's
+indices against the variable order and names the right ones). See docs/model_descriptions.md.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+
+import model_structure
 
 TYPES = ("Real", "Integer", "Boolean")
 # FMI 2.0 Enumerations are Integers with named values: they share the Integer value references
@@ -57,7 +64,6 @@ class Model:
     co_simulation: bool
     variables: list[Variable]  # in XML order
     log_categories: list[str]
-    source_files: list[str]
     directional_derivatives: bool
     fmu_state: bool
 
@@ -70,18 +76,27 @@ def c_name(name: str) -> str:
     return ident
 
 
+# a hand-kept index comment, which the variable order makes redundant (and lets drift)
+INDEX_COMMENT = re.compile(r"<!--\s*index\s+\d+\s*-->")
+
+
 def parse(xml_path: Path) -> Model:
-    root = ET.parse(xml_path).getroot()
+    """The repository's FMI 2.0 XML of a model, checked (ModelDescriptionError naming what is wrong)."""
+    text = Path(xml_path).read_text(encoding="utf-8")
+    if INDEX_COMMENT.search(text):
+        line = text[:INDEX_COMMENT.search(text).start()].count("\n") + 1
+        raise ModelDescriptionError(f"{xml_path}:{line}: no <!-- index N --> comments: a variable's index is its "
+                                    "position among the ScalarVariables, and the ModelStructure check names it")
+    root = ET.fromstring(text)
     me, cs = root.find("ModelExchange"), root.find("CoSimulation")
     identifiers = {e.get("modelIdentifier") for e in (me, cs) if e is not None}
     if len(identifiers) != 1:
         raise ModelDescriptionError(f"{xml_path}: ModelExchange and CoSimulation must share one modelIdentifier")
-    sources: list[str] = []
     for element in (me, cs):
-        if element is not None:
-            for f in element.iter("File"):
-                if f.get("name") not in sources:
-                    sources.append(f.get("name"))
+        if element is not None and element.find("SourceFiles") is not None:
+            raise ModelDescriptionError(f"{xml_path}: {element.tag} lists SourceFiles; remove them: the build "
+                                        "lists every C file of the model's source folders in the packaged XML "
+                                        "(ModelBuild.sources, tools/buildconfig.py)")
 
     enumerations = {t.get("name") for t in root.iter("SimpleType") if t.find("Enumeration") is not None}
     variables = []
@@ -119,6 +134,10 @@ def parse(xml_path: Path) -> Model:
         if vrs != list(range(len(vrs))):
             raise ModelDescriptionError(f"{xml_path}: {t} value references must be 0..{len(vrs) - 1}, got {vrs}")
 
+    problems = model_structure.problems(root.find("ModelStructure"), variables)
+    if problems:
+        raise ModelDescriptionError(f"{xml_path}: ModelStructure: " + "; ".join(problems))
+
     categories = [c.get("name") for c in root.iter("Category")]
     if len(categories) > 32:
         raise ModelDescriptionError("at most 32 log categories are supported")
@@ -129,7 +148,6 @@ def parse(xml_path: Path) -> Model:
         co_simulation=cs is not None,
         variables=variables,
         log_categories=categories,
-        source_files=sources,
         directional_derivatives=_capability(xml_path, (me, cs), "providesDirectionalDerivative"),
         fmu_state=_capability(xml_path, (me, cs), "canGetAndSetFMUstate"),
     )

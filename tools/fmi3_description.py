@@ -36,8 +36,6 @@ import codegen
 import provenance
 
 FMI3_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "Enumeration": "Enumeration"}
-FMI3_API_SOURCE = "fmi3_api.c"
-FMI2_API_SOURCE = "fmi2_api.c"
 
 ROOT_ATTRIBUTES = ["modelName", "description", "author", "version", "copyright", "license", "generationTool",
                    "generationDateAndTime", "variableNamingConvention"]
@@ -74,13 +72,6 @@ def value_references(model: codegen.Model) -> dict[str, int]:
     refs = {v.name: k for k, v in enumerate(table)}
     refs["time"] = len(table)
     return refs
-
-
-def api_sources(fmi2_sources: list[str]) -> list[str]:
-    """The source files of the FMI 3.0 build: those of FMI 2.0 with the FMI layer exchanged."""
-    if FMI2_API_SOURCE not in fmi2_sources:
-        raise ModelDescriptionError(f"the FMI 2.0 source files do not list {FMI2_API_SOURCE}")
-    return [FMI3_API_SOURCE if name == FMI2_API_SOURCE else name for name in fmi2_sources]
 
 
 def _check_known(element: ET.Element, known, where: str) -> None:

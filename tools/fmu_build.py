@@ -1,12 +1,14 @@
 """The FMI 2.0 Linux build of one model, and the test library: generate the C tables from the
-model's XML (tools/codegen.py), compile the sources it lists into binaries/linux64/<id>.so
-(tools/portability.py: with CVODE in place of its stand-in), check the binary
-(tools/toolchain.py), and package dist/<id>.fmu: the XML stamped with its generation date
-(tools/provenance.py), the binaries, sources/, documentation/ (tools/docgen.py), written by the
-one zip writer (tools/archive.py)."""
+model's XML (tools/codegen.py), compile the model's sources (ModelBuild.sources) into
+binaries/linux64/<id>.so (tools/portability.py: with CVODE in place of its stand-in), check the
+binary (tools/toolchain.py), and package dist/<id>.fmu: the XML with the sources listed and its
+generation date stamped (tools/provenance.py), the binaries, sources/, documentation/
+(tools/docgen.py), written by the one zip writer (tools/archive.py)."""
 
 from __future__ import annotations
 
+import re
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import codegen
@@ -15,7 +17,29 @@ import portability
 import provenance
 import toolchain
 from archive import write_zip
-from buildconfig import BuildConfig, ModelBuild
+from buildconfig import BuildConfig, BuildError, ModelBuild
+
+
+# an interface element of the repository's XML: empty, the build fills in its SourceFiles
+_INTERFACE = re.compile(r"^([ \t]*)<(ModelExchange|CoSimulation)\b([^>]*?)\s*/>", re.M)
+
+
+def packaged_description(xml: bytes, source_names: list[str]) -> bytes:
+    """The model description as packaged: the repository's XML (bytes), each of its interface
+    elements (ModelExchange, CoSimulation) listing the sources in <SourceFiles>; the rest byte
+    for byte."""
+    def listed(match: re.Match) -> str:
+        indent, tag, attributes = match.groups()
+        files = "".join(f'{indent}    <File name="{name}"/>\n' for name in source_names)
+        return (f"{indent}<{tag}{attributes}>\n{indent}  <SourceFiles>\n{files}{indent}  </SourceFiles>\n"
+                f"{indent}</{tag}>")
+    text, count = _INTERFACE.subn(listed, xml.decode("utf-8"))
+    root = ET.fromstring(text)
+    interfaces = [e for e in (root.find("ModelExchange"), root.find("CoSimulation")) if e is not None]
+    if count != len(interfaces) or any([f.get("name") for f in e.iter("File")] != source_names for e in interfaces):
+        raise BuildError("modelDescription.xml: ModelExchange and CoSimulation must be empty elements "
+                         "(<CoSimulation .../>): the build lists their SourceFiles")
+    return text.encode("utf-8")
 
 
 def compile_model(config: BuildConfig, model: ModelBuild) -> tuple[codegen.Model, Path, list[Path], Path]:
@@ -25,7 +49,7 @@ def compile_model(config: BuildConfig, model: ModelBuild) -> tuple[codegen.Model
     gen_dir = work / "gen"
     parsed = codegen.generate(model.xml, gen_dir)
     config.say(f"{model.identifier}: generated {config.shown(gen_dir)}/model_variables.[ch] from {model.xml.name}")
-    sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+    sources = model.sources(gen_dir)
     binary = work / "binaries" / "linux64" / f"{model.identifier}.so"
     if portability.compile_binary(config, model, sources, gen_dir, portability.LINUX64, binary):
         config.say(f"{model.identifier}: compiled {len(sources)} sources into {config.shown(binary)}")
@@ -38,8 +62,10 @@ def write_fmu(config: BuildConfig, model: ModelBuild, parsed: codegen.Model, bin
     """config.dist/<id>.fmu; `extra`: archive entries of other platforms' binaries."""
     fmu = config.dist / f"{model.identifier}.fmu"
     entries: list[tuple[str, bytes]] = [
-        # the repository's XML with generationDateAndTime (the last commit's date, tools/provenance.py)
-        ("modelDescription.xml", provenance.stamp(model.xml.read_bytes())),
+        # the repository's XML with the sources listed and generationDateAndTime (the last commit's
+        # date, tools/provenance.py)
+        ("modelDescription.xml", provenance.stamp(packaged_description(model.xml.read_bytes(),
+                                                                       [p.name for p in sources]))),
         (f"binaries/linux64/{model.identifier}.so", binary.read_bytes()),
         *extra,  # binaries of other platforms
     ]

@@ -225,20 +225,18 @@ def _harness_sources(config: BuildConfig, harness: Harness, integrator: str) -> 
     compiler flags, link arguments."""
     model = config.model(harness.model)
     gen_dir = fuzz_dir(integrator) / "gen" / model.identifier
-    parsed = codegen.generate(model.xml, gen_dir)
+    codegen.generate(model.xml, gen_dir)
     includes, link = [], ["-lm"]
     if harness.api == "fmi3":
         model = portability.fmi3_model(config, model)
-        sources = portability.model_sources(config, model, fmi3_description.api_sources(parsed.source_files), gen_dir)
         includes = _fmi3_defines(model)
         link.insert(0, "-Wl,--wrap=calloc")  # fuzz_fmi3.c's failing calloc: FMI 3.0 has no allocator callbacks
-    else:
-        sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+    sources = model.sources(gen_dir)
     includes += [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include, FUZZ_DIR]),
                  f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
     if integrator == "portable" or not model.needs_cvode:
         return sources, includes, link
-    # what the shipped binary compiles: CVODE in place of the stand-in the XML lists
+    # what the shipped binary compiles: CVODE in place of the stand-in of a source build
     sources = portability.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = toolchain.sundials()
     if sundials_include != Path("/usr/include"):

@@ -13,15 +13,14 @@ For every model of the build (``BuildConfig.models``, tools/buildconfig.py) this
   (with win64), ``sources/`` with ``buildDescription.xml``, ``documentation/``. The same sources as
   FMI 2.0, with fmu_src/fmi3/fmi3_api.c in place of fmu_src/fmi2/fmi2_api.c.
 
-The integrators, one rule: the model descriptions list what a source build compiles. That is
-``ode_explicit.c`` (Dormand-Prince 5(4), the default Co-Simulation integrator, no dependency)
-and ``ode_cvode_unavailable.c``, which stands in for CVODE, since SUNDIALS cannot travel as
-source: a source build refuses ``integrator = 2 (cvode)`` with a message. The binaries this
-project ships are compiled with ``ode_cvode.c`` (SUNDIALS CVODE, linked statically) in place of
-the stand-in: ``binary_sources`` makes that one substitution, for every platform. So the XML
-that is packaged is the XML of the repository, byte for byte (but for the generationDateAndTime
-stamped at packaging, tools/provenance.py), ``sources/`` builds as it is, and with the default
-integrator a source build computes what the binaries compute, bit for bit
+The integrators, one rule: the packaged model descriptions list what a source build compiles
+(``ModelBuild.sources``, tools/buildconfig.py). That is ``ode_explicit.c`` (Dormand-Prince 5(4),
+the default Co-Simulation integrator, no dependency) and ``ode_cvode_unavailable.c``, which
+stands in for CVODE, since SUNDIALS cannot travel as source: a source build refuses
+``integrator = 2 (cvode)`` with a message. The binaries this project ships are compiled with
+``ode_cvode.c`` (SUNDIALS CVODE, linked statically) in place of the stand-in: ``binary_sources``
+makes that one substitution, for every platform. So ``sources/`` builds as it is, and with the
+default integrator a source build computes what the binaries compute, bit for bit
 (tests/test_source_build.py).
 """
 
@@ -36,10 +35,7 @@ import docgen
 import fmi3_description
 import toolchain
 from archive import write_zip
-from buildconfig import BuildConfig, BuildError, ModelBuild
-
-CVODE_STAND_IN = "ode_cvode_unavailable.c"
-CVODE_INTEGRATOR = "ode_cvode.c"
+from buildconfig import CVODE_INTEGRATOR, CVODE_STAND_IN, BuildConfig, ModelBuild
 # mingw-w64's C99 stdio (%zu and friends on msvcrt), linked statically from libmingwex
 WIN_CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1"]
 
@@ -89,19 +85,6 @@ def fmi3_model(config: BuildConfig, model: ModelBuild) -> ModelBuild:
     """The model's build with fmu_src/fmi3 in place of fmu_src/fmi2."""
     dirs = [config.src / "fmi3" if d == config.src / "fmi2" else d for d in model.source_dirs]
     return dataclasses.replace(model, source_dirs=dirs)
-
-
-def model_sources(config: BuildConfig, model: ModelBuild, names: list[str], gen_dir: Path) -> list[Path]:
-    """Resolve source file names (the XML's <SourceFiles>) to paths in the generated tables' folder
-    and the model's source folders: each must be found exactly once."""
-    paths = []
-    for name in names:
-        candidates = [d / name for d in [gen_dir, *model.source_dirs] if (d / name).exists()]
-        if len(candidates) != 1:
-            raise BuildError(f"{model.xml.name}: source file {name} found {len(candidates)} times "
-                             f"in {', '.join(str(config.shown(d)) for d in model.source_dirs)}")
-        paths.append(candidates[0])
-    return paths
 
 
 def headers_of(model: ModelBuild, gen_dir: Path) -> list[Path]:
@@ -185,8 +168,8 @@ def build_model(config: BuildConfig, model: ModelBuild, parsed, sources: list[Pa
 def write_fmi3(config: BuildConfig, model: ModelBuild, parsed, gen_dir: Path, targets: list[Platform]) -> Path:
     model3 = fmi3_model(config, model)
     work = config.build_dir / "fmi3" / model.identifier
-    names = fmi3_description.api_sources(parsed.source_files)
-    sources = model_sources(config, model3, names, gen_dir)
+    sources = model3.sources(gen_dir)
+    names = [p.name for p in sources]
     xml = fmi3_description.model_description(model.xml)
     (work).mkdir(parents=True, exist_ok=True)
     (work / "modelDescription.xml").write_text(xml)

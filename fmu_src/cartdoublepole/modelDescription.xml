@@ -9,57 +9,11 @@
   numberOfEventIndicators="0">
 
   <ModelExchange modelIdentifier="CartDoublePole" completedIntegratorStepNotNeeded="true"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
-    <SourceFiles>
-      <File name="fmi2_api.c"/>
-      <File name="fmu_instance.c"/>
-      <File name="fmu_log.c"/>
-      <File name="fmu_life_cycle.c"/>
-      <File name="fmu_values.c"/>
-      <File name="fmu_parameters.c"/>
-      <File name="fmu_update.c"/>
-      <File name="fmu_partial_derivatives.c"/>
-      <File name="fmu_model_exchange.c"/>
-      <File name="fmu_co_simulation.c"/>
-      <File name="fmu_integration.c"/>
-      <File name="fmu_state.c"/>
-      <File name="fmu_snapshot.c"/>
-      <File name="ode_explicit.c"/>
-      <File name="ode_cvode_unavailable.c"/>
-      <File name="serial_chain.c"/>
-      <File name="serial_chain_tangent.c"/>
-      <File name="cartdoublepole_chain.c"/>
-      <File name="cartdoublepole_model.c"/>
-      <File name="model_variables.c"/>
-    </SourceFiles>
-  </ModelExchange>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
 
   <CoSimulation modelIdentifier="CartDoublePole" canHandleVariableCommunicationStepSize="true"
     canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true">
-    <SourceFiles>
-      <File name="fmi2_api.c"/>
-      <File name="fmu_instance.c"/>
-      <File name="fmu_log.c"/>
-      <File name="fmu_life_cycle.c"/>
-      <File name="fmu_values.c"/>
-      <File name="fmu_parameters.c"/>
-      <File name="fmu_update.c"/>
-      <File name="fmu_partial_derivatives.c"/>
-      <File name="fmu_model_exchange.c"/>
-      <File name="fmu_co_simulation.c"/>
-      <File name="fmu_integration.c"/>
-      <File name="fmu_state.c"/>
-      <File name="fmu_snapshot.c"/>
-      <File name="ode_explicit.c"/>
-      <File name="ode_cvode_unavailable.c"/>
-      <File name="serial_chain.c"/>
-      <File name="serial_chain_tangent.c"/>
-      <File name="cartdoublepole_chain.c"/>
-      <File name="cartdoublepole_model.c"/>
-      <File name="model_variables.c"/>
-    </SourceFiles>
-  </CoSimulation>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="true"/>
 
   <UnitDefinitions>
     <Unit name="1"/>
@@ -97,159 +51,120 @@
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01"/>
 
   <ModelVariables>
-    <!-- index 1 -->
     <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass (finite, &gt; 0)">
       <Real unit="kg" start="1.0"/>
     </ScalarVariable>
-    <!-- index 2 -->
     <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Point mass at the end of pole 1 (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
       <Real unit="kg" start="0.1"/>
     </ScalarVariable>
-    <!-- index 3 -->
     <ScalarVariable name="m3" valueReference="2" causality="parameter" variability="fixed" description="Point mass at the end of pole 2 (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
       <Real unit="kg" start="0.1"/>
     </ScalarVariable>
-    <!-- index 4 -->
     <ScalarVariable name="m_rod2" valueReference="3" causality="parameter" variability="fixed" description="Mass of pole 1's rod, uniform from its hinge to its end (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
       <Real unit="kg" start="0.2"/>
     </ScalarVariable>
-    <!-- index 5 -->
     <ScalarVariable name="m_rod3" valueReference="4" causality="parameter" variability="fixed" description="Mass of pole 2's rod, uniform from its hinge to its end (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
       <Real unit="kg" start="0.2"/>
     </ScalarVariable>
-    <!-- index 6 -->
     <ScalarVariable name="l2" valueReference="5" causality="parameter" variability="fixed" description="Length of pole 1, from the hinge on the cart to the hinge of pole 2 (finite, &gt; 0)">
       <Real unit="m" start="0.5"/>
     </ScalarVariable>
-    <!-- index 7 -->
     <ScalarVariable name="l3" valueReference="6" causality="parameter" variability="fixed" description="Length of pole 2 (finite, &gt; 0)">
       <Real unit="m" start="0.5"/>
     </ScalarVariable>
-    <!-- index 8 -->
     <ScalarVariable name="g" valueReference="7" causality="parameter" variability="fixed" description="Gravitational acceleration (finite)">
       <Real unit="m/s2" start="9.81"/>
     </ScalarVariable>
-    <!-- index 9 -->
     <ScalarVariable name="fp" valueReference="8" causality="parameter" variability="fixed" description="Viscous friction of the rail (finite, &gt;= 0)">
       <Real unit="N.s/m" start="0.1"/>
     </ScalarVariable>
-    <!-- index 10 -->
     <ScalarVariable name="fa2" valueReference="9" causality="parameter" variability="fixed" description="Viscous friction of the hinge of pole 1 on the cart (finite, &gt;= 0)">
       <Real unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
-    <!-- index 11 -->
     <ScalarVariable name="fa3" valueReference="10" causality="parameter" variability="fixed" description="Viscous friction of the hinge between the poles (finite, &gt;= 0)">
       <Real unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
-    <!-- index 12 -->
     <ScalarVariable name="rtol" valueReference="11" causality="parameter" variability="fixed" description="Relative tolerance of the Co-Simulation integrator (a tolerance the importer passes, fmi2SetupExperiment or fmi3EnterInitializationMode, takes precedence)">
       <Real unit="1" start="1e-12"/>
     </ScalarVariable>
-    <!-- index 13 -->
     <ScalarVariable name="q1" valueReference="12" causality="output" variability="continuous" initial="exact" description="Cart position">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <!-- index 14 -->
     <ScalarVariable name="q2" valueReference="13" causality="output" variability="continuous" initial="exact" description="Angle of pole 1, 0 = upright, positive tilts its end toward +q1">
       <Real unit="rad" start="0.05"/>
     </ScalarVariable>
-    <!-- index 15 -->
     <ScalarVariable name="q3" valueReference="14" causality="output" variability="continuous" initial="exact" description="Angle of pole 2 relative to pole 1, 0 = in line with pole 1, positive turns it the way positive q2 turns pole 1">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <!-- index 16 -->
     <ScalarVariable name="qd1" valueReference="15" causality="output" variability="continuous" initial="exact" description="Cart velocity">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <!-- index 17 -->
     <ScalarVariable name="qd2" valueReference="16" causality="output" variability="continuous" initial="exact" description="Angular velocity of pole 1">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 18 -->
     <ScalarVariable name="qd3" valueReference="17" causality="output" variability="continuous" initial="exact" description="Angular velocity of pole 2 relative to pole 1">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 19 -->
     <ScalarVariable name="der(q1)" valueReference="18" causality="local" variability="continuous" description="Derivative of q1">
       <Real unit="m/s" derivative="13"/>
     </ScalarVariable>
-    <!-- index 20 -->
     <ScalarVariable name="der(q2)" valueReference="19" causality="local" variability="continuous" description="Derivative of q2">
       <Real unit="rad/s" derivative="14"/>
     </ScalarVariable>
-    <!-- index 21 -->
     <ScalarVariable name="der(q3)" valueReference="20" causality="local" variability="continuous" description="Derivative of q3">
       <Real unit="rad/s" derivative="15"/>
     </ScalarVariable>
-    <!-- index 22 -->
     <ScalarVariable name="der(qd1)" valueReference="21" causality="local" variability="continuous" description="Cart acceleration">
       <Real unit="m/s2" derivative="16"/>
     </ScalarVariable>
-    <!-- index 23 -->
     <ScalarVariable name="der(qd2)" valueReference="22" causality="local" variability="continuous" description="Angular acceleration of pole 1">
       <Real unit="rad/s2" derivative="17"/>
     </ScalarVariable>
-    <!-- index 24 -->
     <ScalarVariable name="der(qd3)" valueReference="23" causality="local" variability="continuous" description="Angular acceleration of pole 2 relative to pole 1">
       <Real unit="rad/s2" derivative="18"/>
     </ScalarVariable>
-    <!-- index 25 -->
     <ScalarVariable name="tau1" valueReference="24" causality="input" variability="continuous" description="Force on the cart">
       <Real unit="N" start="0"/>
     </ScalarVariable>
-    <!-- index 26 -->
     <ScalarVariable name="tau2" valueReference="25" causality="input" variability="continuous" description="Torque at the hinge of pole 1 on the cart">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
-    <!-- index 27 -->
     <ScalarVariable name="tau3" valueReference="26" causality="input" variability="continuous" description="Torque at the hinge between the poles (on pole 2, its reaction on pole 1)">
       <Real unit="N.m" start="0"/>
     </ScalarVariable>
-    <!-- index 28 -->
     <ScalarVariable name="E" valueReference="27" causality="output" variability="continuous" initial="calculated" description="Total mechanical energy, potential zero at the height of the hinge on the cart">
       <Real unit="J"/>
     </ScalarVariable>
-    <!-- index 29 -->
     <ScalarVariable name="tip2_x" valueReference="28" causality="output" variability="continuous" initial="calculated" description="Horizontal position of the end of pole 1 (where m2 sits), q1 + l2*sin(q2)">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 30 -->
     <ScalarVariable name="tip2_y" valueReference="29" causality="output" variability="continuous" initial="calculated" description="Height of the end of pole 1 above the hinge on the cart, l2*cos(q2)">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 31 -->
     <ScalarVariable name="tip3_x" valueReference="30" causality="output" variability="continuous" initial="calculated" description="Horizontal position of the end of pole 2 (where m3 sits), q1 + l2*sin(q2) + l3*sin(q2 + q3)">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 32 -->
     <ScalarVariable name="tip3_y" valueReference="31" causality="output" variability="continuous" initial="calculated" description="Height of the end of pole 2 above the hinge on the cart, l2*cos(q2) + l3*cos(q2 + q3)">
       <Real unit="m"/>
     </ScalarVariable>
-    <!-- index 33 -->
     <ScalarVariable name="q1_start" valueReference="32" causality="parameter" variability="fixed" description="Initial cart position (finite): q1 takes it at initialization; before initialization q1 and q1_start are one value, setting either sets both">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <!-- index 34 -->
     <ScalarVariable name="q2_start" valueReference="33" causality="parameter" variability="fixed" description="Initial angle of pole 1 (finite): q2 takes it at initialization; before initialization q2 and q2_start are one value, setting either sets both">
       <Real unit="rad" start="0.05"/>
     </ScalarVariable>
-    <!-- index 35 -->
     <ScalarVariable name="q3_start" valueReference="34" causality="parameter" variability="fixed" description="Initial angle of pole 2 relative to pole 1 (finite): q3 takes it at initialization; before initialization q3 and q3_start are one value, setting either sets both">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <!-- index 36 -->
     <ScalarVariable name="qd1_start" valueReference="35" causality="parameter" variability="fixed" description="Initial cart velocity (finite): qd1 takes it at initialization; before initialization qd1 and qd1_start are one value, setting either sets both">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <!-- index 37 -->
     <ScalarVariable name="qd2_start" valueReference="36" causality="parameter" variability="fixed" description="Initial angular velocity of pole 1 (finite): qd2 takes it at initialization; before initialization qd2 and qd2_start are one value, setting either sets both">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 38 -->
     <ScalarVariable name="qd3_start" valueReference="37" causality="parameter" variability="fixed" description="Initial angular velocity of pole 2 relative to pole 1 (finite): qd3 takes it at initialization; before initialization qd3 and qd3_start are one value, setting either sets both">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 39 -->
     <ScalarVariable name="integrator" valueReference="0" causality="parameter" variability="fixed" description="Co-Simulation integrator: 1 = explicit (Dormand-Prince 5(4), default), 2 = cvode (CVODE BDF, for stiff parameter sets)">
       <Enumeration declaredType="Integrator" start="1"/>
     </ScalarVariable>

@@ -10,29 +10,7 @@
 
   <CoSimulation modelIdentifier="CartDoublePoleController" canHandleVariableCommunicationStepSize="true"
     canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">
-    <SourceFiles>
-      <File name="fmi2_api.c"/>
-      <File name="fmu_instance.c"/>
-      <File name="fmu_log.c"/>
-      <File name="fmu_life_cycle.c"/>
-      <File name="fmu_values.c"/>
-      <File name="fmu_parameters.c"/>
-      <File name="fmu_update.c"/>
-      <File name="fmu_partial_derivatives.c"/>
-      <File name="fmu_model_exchange.c"/>
-      <File name="fmu_co_simulation.c"/>
-      <File name="fmu_integration.c"/>
-      <File name="fmu_state.c"/>
-      <File name="fmu_snapshot.c"/>
-      <File name="ode_explicit.c"/>
-      <File name="ode_cvode_unavailable.c"/>
-      <File name="care.c"/>
-      <File name="balance_law.c"/>
-      <File name="cartdoublepole_controller_model.c"/>
-      <File name="model_variables.c"/>
-    </SourceFiles>
-  </CoSimulation>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
 
   <UnitDefinitions>
     <Unit name="1"/>
@@ -61,139 +39,105 @@
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01"/>
 
   <ModelVariables>
-    <!-- index 1 -->
     <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass the controller is designed for (finite, &gt; 0)">
       <Real unit="kg" start="1.0"/>
     </ScalarVariable>
-    <!-- index 2 -->
     <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Point mass at the end of the first pole the controller is designed for (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
       <Real unit="kg" start="0.1"/>
     </ScalarVariable>
-    <!-- index 3 -->
     <ScalarVariable name="m3" valueReference="2" causality="parameter" variability="fixed" description="Point mass at the end of the second pole the controller is designed for (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
       <Real unit="kg" start="0.1"/>
     </ScalarVariable>
-    <!-- index 4 -->
     <ScalarVariable name="m_rod2" valueReference="3" causality="parameter" variability="fixed" description="Mass of the first pole's rod, uniform along it, the controller is designed for (finite, &gt;= 0; m2 + m_rod2 &gt; 0)">
       <Real unit="kg" start="0.2"/>
     </ScalarVariable>
-    <!-- index 5 -->
     <ScalarVariable name="m_rod3" valueReference="4" causality="parameter" variability="fixed" description="Mass of the second pole's rod, uniform along it, the controller is designed for (finite, &gt;= 0; m3 + m_rod3 &gt; 0)">
       <Real unit="kg" start="0.2"/>
     </ScalarVariable>
-    <!-- index 6 -->
     <ScalarVariable name="l2" valueReference="5" causality="parameter" variability="fixed" description="Length of the first pole the controller is designed for (finite, &gt; 0)">
       <Real unit="m" start="0.5"/>
     </ScalarVariable>
-    <!-- index 7 -->
     <ScalarVariable name="l3" valueReference="6" causality="parameter" variability="fixed" description="Length of the second pole the controller is designed for (finite, &gt; 0)">
       <Real unit="m" start="0.5"/>
     </ScalarVariable>
-    <!-- index 8 -->
     <ScalarVariable name="g" valueReference="7" causality="parameter" variability="fixed" description="Gravity the controller is designed for (finite)">
       <Real unit="m/s2" start="9.81"/>
     </ScalarVariable>
-    <!-- index 9 -->
     <ScalarVariable name="fp" valueReference="8" causality="parameter" variability="fixed" description="Rail friction the controller is designed for (finite, &gt;= 0)">
       <Real unit="N.s/m" start="0.1"/>
     </ScalarVariable>
-    <!-- index 10 -->
     <ScalarVariable name="fa2" valueReference="9" causality="parameter" variability="fixed" description="Friction of the first hinge (cart to first pole) the controller is designed for (finite, &gt;= 0)">
       <Real unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
-    <!-- index 11 -->
     <ScalarVariable name="fa3" valueReference="10" causality="parameter" variability="fixed" description="Friction of the second hinge (first to second pole) the controller is designed for (finite, &gt;= 0)">
       <Real unit="N.m.s/rad" start="0.005"/>
     </ScalarVariable>
-    <!-- index 12 -->
     <ScalarVariable name="u_max" valueReference="11" causality="parameter" variability="tunable" description="Actuator limit: |tau1| never exceeds it (finite, &gt; 0)">
       <Real unit="N" start="20.0"/>
     </ScalarVariable>
-    <!-- index 13 -->
     <ScalarVariable name="Q_q1" valueReference="12" causality="parameter" variability="fixed" description="LQR weight on q1 (finite, &gt;= 0)">
       <Real unit="1" start="300.0"/>
     </ScalarVariable>
-    <!-- index 14 -->
     <ScalarVariable name="Q_q2" valueReference="13" causality="parameter" variability="fixed" description="LQR weight on q2 (finite, &gt;= 0)">
       <Real unit="1" start="100.0"/>
     </ScalarVariable>
-    <!-- index 15 -->
     <ScalarVariable name="Q_q3" valueReference="14" causality="parameter" variability="fixed" description="LQR weight on q3 (finite, &gt;= 0)">
       <Real unit="1" start="100.0"/>
     </ScalarVariable>
-    <!-- index 16 -->
     <ScalarVariable name="Q_qd1" valueReference="15" causality="parameter" variability="fixed" description="LQR weight on qd1 (finite, &gt;= 0)">
       <Real unit="1" start="1.0"/>
     </ScalarVariable>
-    <!-- index 17 -->
     <ScalarVariable name="Q_qd2" valueReference="16" causality="parameter" variability="fixed" description="LQR weight on qd2 (finite, &gt;= 0)">
       <Real unit="1" start="1.0"/>
     </ScalarVariable>
-    <!-- index 18 -->
     <ScalarVariable name="Q_qd3" valueReference="17" causality="parameter" variability="fixed" description="LQR weight on qd3 (finite, &gt;= 0)">
       <Real unit="1" start="1.0"/>
     </ScalarVariable>
-    <!-- index 19 -->
     <ScalarVariable name="R_tau1" valueReference="18" causality="parameter" variability="fixed" description="LQR weight on tau1 (finite, &gt; 0)">
       <Real unit="1" start="0.5"/>
     </ScalarVariable>
-    <!-- index 20 -->
     <ScalarVariable name="q1" valueReference="19" causality="input" variability="continuous" description="Cart position (from the plant)">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <!-- index 21 -->
     <ScalarVariable name="q2" valueReference="20" causality="input" variability="continuous" description="First pole's angle, 0 = upright (from the plant)">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <!-- index 22 -->
     <ScalarVariable name="q3" valueReference="21" causality="input" variability="continuous" description="Second pole's angle relative to the first, 0 = in line (from the plant)">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <!-- index 23 -->
     <ScalarVariable name="qd1" valueReference="22" causality="input" variability="continuous" description="Cart velocity (from the plant)">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <!-- index 24 -->
     <ScalarVariable name="qd2" valueReference="23" causality="input" variability="continuous" description="First pole's angular velocity (from the plant)">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 25 -->
     <ScalarVariable name="qd3" valueReference="24" causality="input" variability="continuous" description="Second pole's angular velocity relative to the first (from the plant)">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 26 -->
     <ScalarVariable name="tau1" valueReference="25" causality="output" variability="continuous" initial="calculated" description="Force on the cart, |tau1| &lt;= u_max">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- index 27 -->
     <ScalarVariable name="tau2" valueReference="26" causality="output" variability="continuous" initial="calculated" description="Torque at the first hinge (always 0)">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 28 -->
     <ScalarVariable name="tau3" valueReference="27" causality="output" variability="continuous" initial="calculated" description="Torque at the second hinge (always 0)">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 29 -->
     <ScalarVariable name="K_q1" valueReference="28" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on q1: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_q3 wrap(q3) + K_qd1 qd1 + K_qd2 qd2 + K_qd3 qd3)">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <!-- index 30 -->
     <ScalarVariable name="K_q2" valueReference="29" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on q2: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_q3 wrap(q3) + K_qd1 qd1 + K_qd2 qd2 + K_qd3 qd3)">
       <Real unit="N/rad"/>
     </ScalarVariable>
-    <!-- index 31 -->
     <ScalarVariable name="K_q3" valueReference="30" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on q3: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_q3 wrap(q3) + K_qd1 qd1 + K_qd2 qd2 + K_qd3 qd3)">
       <Real unit="N/rad"/>
     </ScalarVariable>
-    <!-- index 32 -->
     <ScalarVariable name="K_qd1" valueReference="31" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on qd1: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_q3 wrap(q3) + K_qd1 qd1 + K_qd2 qd2 + K_qd3 qd3)">
       <Real unit="N.s/m"/>
     </ScalarVariable>
-    <!-- index 33 -->
     <ScalarVariable name="K_qd2" valueReference="32" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on qd2: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_q3 wrap(q3) + K_qd1 qd1 + K_qd2 qd2 + K_qd3 qd3)">
       <Real unit="N.s/rad"/>
     </ScalarVariable>
-    <!-- index 34 -->
     <ScalarVariable name="K_qd3" valueReference="33" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on qd3: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_q3 wrap(q3) + K_qd1 qd1 + K_qd2 qd2 + K_qd3 qd3)">
       <Real unit="N.s/rad"/>
     </ScalarVariable>

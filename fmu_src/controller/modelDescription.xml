@@ -10,29 +10,7 @@
 
   <CoSimulation modelIdentifier="CartPoleController" canHandleVariableCommunicationStepSize="true"
     canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
-    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">
-    <SourceFiles>
-      <File name="fmi2_api.c"/>
-      <File name="fmu_instance.c"/>
-      <File name="fmu_log.c"/>
-      <File name="fmu_life_cycle.c"/>
-      <File name="fmu_values.c"/>
-      <File name="fmu_parameters.c"/>
-      <File name="fmu_update.c"/>
-      <File name="fmu_partial_derivatives.c"/>
-      <File name="fmu_model_exchange.c"/>
-      <File name="fmu_co_simulation.c"/>
-      <File name="fmu_integration.c"/>
-      <File name="fmu_state.c"/>
-      <File name="fmu_snapshot.c"/>
-      <File name="ode_explicit.c"/>
-      <File name="ode_cvode_unavailable.c"/>
-      <File name="care.c"/>
-      <File name="control_law.c"/>
-      <File name="controller_model.c"/>
-      <File name="model_variables.c"/>
-    </SourceFiles>
-  </CoSimulation>
+    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
 
   <UnitDefinitions>
     <Unit name="1"/>
@@ -65,135 +43,102 @@
   <DefaultExperiment startTime="0" stopTime="10" stepSize="0.01"/>
 
   <ModelVariables>
-    <!-- index 1 -->
     <ScalarVariable name="m1" valueReference="0" causality="parameter" variability="fixed" description="Cart mass the controller is designed for (finite, &gt; 0)">
       <Real unit="kg" start="1.0"/>
     </ScalarVariable>
-    <!-- index 2 -->
     <ScalarVariable name="m2" valueReference="1" causality="parameter" variability="fixed" description="Tip mass the controller is designed for (finite, &gt;= 0; m2 + m_rod &gt; 0)">
       <Real unit="kg" start="0.5"/>
     </ScalarVariable>
-    <!-- index 3 -->
     <ScalarVariable name="l" valueReference="2" causality="parameter" variability="fixed" description="Rod length the controller is designed for (finite, &gt; 0)">
       <Real unit="m" start="0.5"/>
     </ScalarVariable>
-    <!-- index 4 -->
     <ScalarVariable name="g" valueReference="3" causality="parameter" variability="fixed" description="Gravity the controller is designed for (finite)">
       <Real unit="m/s2" start="9.81"/>
     </ScalarVariable>
-    <!-- index 5 -->
     <ScalarVariable name="fp" valueReference="4" causality="parameter" variability="fixed" description="Rail friction the controller is designed for (finite, &gt;= 0)">
       <Real unit="N.s/m" start="0.1"/>
     </ScalarVariable>
-    <!-- index 6 -->
     <ScalarVariable name="fa" valueReference="5" causality="parameter" variability="fixed" description="Hinge friction the controller is designed for (finite, &gt;= 0)">
       <Real unit="N.m.s/rad" start="0.01"/>
     </ScalarVariable>
-    <!-- index 7 -->
     <ScalarVariable name="u_max" valueReference="6" causality="parameter" variability="tunable" description="Actuator limit: |tau1| never exceeds it (finite, &gt; 0)">
       <Real unit="N" start="20.0"/>
     </ScalarVariable>
-    <!-- index 8 -->
     <ScalarVariable name="k_energy" valueReference="7" causality="parameter" variability="fixed" description="Swing-up gain: pivot acceleration per joule of energy error">
       <Real unit="m/(s2.J)" start="50.0"/>
     </ScalarVariable>
-    <!-- index 9 -->
     <ScalarVariable name="a_swing" valueReference="8" causality="parameter" variability="fixed" description="Largest pivot acceleration the energy pump asks for">
       <Real unit="m/s2" start="6.0"/>
     </ScalarVariable>
-    <!-- index 10 -->
     <ScalarVariable name="k_cart" valueReference="9" causality="parameter" variability="fixed" description="Cart position spring during swing-up (keeps the cart on the track)">
       <Real unit="1/s2" start="2.0"/>
     </ScalarVariable>
-    <!-- index 11 -->
     <ScalarVariable name="d_cart" valueReference="10" causality="parameter" variability="fixed" description="Cart velocity damper during swing-up">
       <Real unit="1/s" start="1.5"/>
     </ScalarVariable>
-    <!-- index 12 -->
     <ScalarVariable name="energy_margin" valueReference="11" causality="parameter" variability="fixed" description="Swing-up energy target above the upright rest level, in units of (m2 + m_rod/2)*g*l">
       <Real unit="1" start="0.05"/>
     </ScalarVariable>
-    <!-- index 13 -->
     <ScalarVariable name="kick" valueReference="12" causality="parameter" variability="fixed" description="Pivot acceleration that starts a pendulum resting exactly hanging down">
       <Real unit="m/s2" start="2.0"/>
     </ScalarVariable>
-    <!-- index 14 -->
     <ScalarVariable name="theta_catch" valueReference="13" causality="parameter" variability="fixed" description="Balance takes over when |wrap(q2)| falls below this angle">
       <Real unit="rad" start="0.3"/>
     </ScalarVariable>
-    <!-- index 15 -->
     <ScalarVariable name="theta_release" valueReference="14" causality="parameter" variability="fixed" description="Swing-up takes over again when |wrap(q2)| exceeds this angle (&gt; theta_catch)">
       <Real unit="rad" start="0.8"/>
     </ScalarVariable>
-    <!-- index 16 -->
     <ScalarVariable name="Q_q1" valueReference="15" causality="parameter" variability="fixed" description="LQR weight on q1">
       <Real unit="1" start="1.0"/>
     </ScalarVariable>
-    <!-- index 17 -->
     <ScalarVariable name="Q_q2" valueReference="16" causality="parameter" variability="fixed" description="LQR weight on q2">
       <Real unit="1" start="10.0"/>
     </ScalarVariable>
-    <!-- index 18 -->
     <ScalarVariable name="Q_qd1" valueReference="17" causality="parameter" variability="fixed" description="LQR weight on qd1">
       <Real unit="1" start="1.0"/>
     </ScalarVariable>
-    <!-- index 19 -->
     <ScalarVariable name="Q_qd2" valueReference="18" causality="parameter" variability="fixed" description="LQR weight on qd2">
       <Real unit="1" start="1.0"/>
     </ScalarVariable>
-    <!-- index 20 -->
     <ScalarVariable name="R_tau1" valueReference="19" causality="parameter" variability="fixed" description="LQR weight on tau1 (&gt; 0)">
       <Real unit="1" start="0.1"/>
     </ScalarVariable>
-    <!-- index 21 -->
     <ScalarVariable name="q1" valueReference="20" causality="input" variability="continuous" description="Cart position (from the plant)">
       <Real unit="m" start="0"/>
     </ScalarVariable>
-    <!-- index 22 -->
     <ScalarVariable name="q2" valueReference="21" causality="input" variability="continuous" description="Pendulum angle, 0 = upright (from the plant)">
       <Real unit="rad" start="0"/>
     </ScalarVariable>
-    <!-- index 23 -->
     <ScalarVariable name="qd1" valueReference="22" causality="input" variability="continuous" description="Cart velocity (from the plant)">
       <Real unit="m/s" start="0"/>
     </ScalarVariable>
-    <!-- index 24 -->
     <ScalarVariable name="qd2" valueReference="23" causality="input" variability="continuous" description="Pendulum angular velocity (from the plant)">
       <Real unit="rad/s" start="0"/>
     </ScalarVariable>
-    <!-- index 25 -->
     <ScalarVariable name="tau1" valueReference="24" causality="output" variability="continuous" initial="calculated" description="Force on the cart, |tau1| &lt;= u_max">
       <Real unit="N"/>
     </ScalarVariable>
-    <!-- index 26 -->
     <ScalarVariable name="tau2" valueReference="25" causality="output" variability="continuous" initial="calculated" description="Torque at the hinge (always 0)">
       <Real unit="N.m"/>
     </ScalarVariable>
-    <!-- index 27 -->
     <ScalarVariable name="energy_error" valueReference="26" causality="output" variability="continuous" initial="calculated" description="Pendulum energy minus its upright rest energy">
       <Real unit="J"/>
     </ScalarVariable>
-    <!-- index 28 -->
     <ScalarVariable name="K_q1" valueReference="27" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on q1: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_qd1 qd1 + K_qd2 qd2) in balance">
       <Real unit="N/m"/>
     </ScalarVariable>
-    <!-- index 29 -->
     <ScalarVariable name="K_q2" valueReference="28" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on q2: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_qd1 qd1 + K_qd2 qd2) in balance">
       <Real unit="N/rad"/>
     </ScalarVariable>
-    <!-- index 30 -->
     <ScalarVariable name="K_qd1" valueReference="29" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on qd1: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_qd1 qd1 + K_qd2 qd2) in balance">
       <Real unit="N.s/m"/>
     </ScalarVariable>
-    <!-- index 31 -->
     <ScalarVariable name="K_qd2" valueReference="30" causality="calculatedParameter" variability="fixed" initial="calculated" description="LQR gain on qd2: tau1 = -(K_q1 q1 + K_q2 wrap(q2) + K_qd1 qd1 + K_qd2 qd2) in balance">
       <Real unit="N.s/rad"/>
     </ScalarVariable>
-    <!-- index 32 -->
     <ScalarVariable name="mode" valueReference="0" causality="output" variability="discrete" initial="calculated" description="Active mode: 0 = swing-up, 1 = balance">
       <Integer/>
     </ScalarVariable>
-    <!-- index 33 -->
     <ScalarVariable name="m_rod" valueReference="31" causality="parameter" variability="fixed" description="Rod mass the controller is designed for, uniform from the hinge to the tip (finite, &gt;= 0; m2 + m_rod &gt; 0)">
       <Real unit="kg" start="0.0"/>
     </ScalarVariable>

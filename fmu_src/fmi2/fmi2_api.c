@@ -11,6 +11,7 @@
 
 #include "fmi2Functions.h"
 #include "fmu_core.h"
+#include "fmu_model_exchange.h"
 
 /* ---- where each call is allowed (FMI 2.0 state machines, sections 3.2.3 and 4.2.4) ---- */
 
@@ -102,8 +103,9 @@ const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
-                               const fmi2String categories[])
+                               const fmi2String categories[]) {
     CALL(fmi2SetDebugLogging, 0, fmu_set_debug_logging(inst, loggingOn != fmi2False, nCategories, categories))
+}
 
 /* Log through the importer's logger before an instance exists. */
 static void log_without_instance(const fmi2CallbackFunctions *functions, fmi2String instanceName,
@@ -144,20 +146,23 @@ void fmi2FreeInstance(fmi2Component c) { fmu_free_instance(c, "fmi2FreeInstance"
 /* ---- initialization, termination, reset ---- */
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
-                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
     CALL(fmi2SetupExperiment, 0,
          fmu_setup_experiment(inst, toleranceDefined != fmi2False, tolerance, startTime, stopTimeDefined != fmi2False,
                               stopTime))
+}
 
-fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     CALL(fmi2EnterInitializationMode, 0, fmu_enter_initialization_mode(inst))
+}
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     CALL(fmi2ExitInitializationMode, 0, fmu_exit_initialization_mode(inst))
+}
 
-fmi2Status fmi2Terminate(fmi2Component c) CALL(fmi2Terminate, 0, fmu_terminate(inst))
+fmi2Status fmi2Terminate(fmi2Component c) { CALL(fmi2Terminate, 0, fmu_terminate(inst)) }
 
-fmi2Status fmi2Reset(fmi2Component c) CALL(fmi2Reset, 0, fmu_reset(inst))
+fmi2Status fmi2Reset(fmi2Component c) { CALL(fmi2Reset, 0, fmu_reset(inst)) }
 
 /* ---- getting and setting values: FMI 2.0 numbers each type on its own ---- */
 
@@ -254,25 +259,31 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 /* ---- FMU state (fmu_snapshot.c) ---- */
 
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     CALL(fmi2GetFMUstate, 0, fmu_get_fmu_state(inst, FMUstate))
+}
 
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     CALL(fmi2SetFMUstate, 0, fmu_set_fmu_state(inst, FMUstate))
+}
 
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     CALL(fmi2FreeFMUstate, 0, fmu_free_fmu_state(inst, FMUstate))
+}
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
     CALL(fmi2SerializedFMUstateSize, 0, fmu_serialized_fmu_state_size(inst, FMUstate, size))
+}
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
     CALL(fmi2SerializeFMUstate, 0, fmu_serialize_fmu_state(inst, FMUstate, (unsigned char *)serializedState, size))
+}
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
-                                   fmi2FMUstate *FMUstate)
+                                   fmi2FMUstate *FMUstate) {
     CALL(fmi2DeSerializeFMUstate, 0,
          fmu_deserialize_fmu_state(inst, (const unsigned char *)serializedState, size, FMUstate))
+}
 
 /* ---- directional derivatives ---- */
 
@@ -308,7 +319,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
 
 /* ---- Model Exchange ---- */
 
-fmi2Status fmi2EnterEventMode(fmi2Component c) CALL(fmi2EnterEventMode, ME_ONLY, fmu_enter_event_mode(inst))
+fmi2Status fmi2EnterEventMode(fmi2Component c) { CALL(fmi2EnterEventMode, ME_ONLY, fmu_enter_event_mode(inst)) }
 
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     BEGIN(fmi2NewDiscreteStates, ME_ONLY)
@@ -319,31 +330,38 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *eventInfo) {
     return fmi2OK;
 }
 
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) {
     CALL(fmi2EnterContinuousTimeMode, ME_ONLY, fmu_enter_continuous_time_mode(inst))
+}
 
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation) {
     CALL(fmi2CompletedIntegratorStep, ME_ONLY,
          fmu_completed_integrator_step(inst, noSetFMUStatePriorToCurrentPoint != fmi2False, enterEventMode,
                                        terminateSimulation, sizeof(fmi2Boolean)))
+}
 
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) CALL(fmi2SetTime, ME_ONLY, fmu_set_time(inst, time))
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) { CALL(fmi2SetTime, ME_ONLY, fmu_set_time(inst, time)) }
 
-fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) {
     CALL(fmi2SetContinuousStates, ME_ONLY, fmu_set_continuous_states(inst, x, nx, "x"))
+}
 
-fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx)
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real derivatives[], size_t nx) {
     CALL(fmi2GetDerivatives, ME_ONLY, fmu_get_state_derivatives(inst, derivatives, nx))
+}
 
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni)
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real eventIndicators[], size_t ni) {
     CALL(fmi2GetEventIndicators, ME_ONLY, fmu_get_event_indicators(inst, eventIndicators, ni, "ni"))
+}
 
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) {
     CALL(fmi2GetContinuousStates, ME_ONLY, fmu_get_continuous_states(inst, x, nx, "x"))
+}
 
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx) {
     CALL(fmi2GetNominalsOfContinuousStates, ME_ONLY, fmu_get_state_nominals(inst, x_nominal, nx, "x_nominal"))
+}
 
 /* ---- Co-Simulation ---- */
 
@@ -374,8 +392,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     return STATUS(fmu_do_step(inst, currentCommunicationPoint, communicationStepSize));
 }
 
-fmi2Status fmi2CancelStep(fmi2Component c)
+fmi2Status fmi2CancelStep(fmi2Component c) {
     CALL(fmi2CancelStep, CS_ONLY, fmu_unsupported(inst, "canRunAsynchronuously is false: there is no step to cancel"))
+}
 
 /* a status this FMU does not have: the kind and the value do not matter */
 static FmuStatus no_status(FmuInstance *inst, fmi2StatusKind s, const void *value, const char *why) {
@@ -384,8 +403,9 @@ static FmuStatus no_status(FmuInstance *inst, fmi2StatusKind s, const void *valu
     return fmu_unsupported(inst, why);
 }
 
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
     CALL(fmi2GetStatus, CS_ONLY, no_status(inst, s, value, "fmi2GetStatus: steps never run asynchronously"))
+}
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value) {
     BEGIN(fmi2GetRealStatus, CS_ONLY)
@@ -396,8 +416,9 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
     return fmi2OK;
 }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) {
     CALL(fmi2GetIntegerStatus, CS_ONLY, no_status(inst, s, value, "there is no Integer status"))
+}
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     BEGIN(fmi2GetBooleanStatus, CS_ONLY)
@@ -408,5 +429,6 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
     return fmi2OK;
 }
 
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
     CALL(fmi2GetStringStatus, CS_ONLY, no_status(inst, s, value, "there is no String status"))
+}

@@ -25,6 +25,7 @@
 
 #include "fmi3Functions.h"
 #include "fmu_core.h"
+#include "fmu_model_exchange.h"
 
 /* ---- where each call is allowed (FMI 3.0 state machines, sections 3.2 and 4.2) ---- */
 
@@ -126,8 +127,9 @@ static void fmi3_log_sink(void *env, const char *instance_name, FmuLogLevel leve
 const char *fmi3GetVersion(void) { return fmi3Version; }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn, size_t nCategories,
-                               const fmi3String categories[])
+                               const fmi3String categories[]) {
     CALL(fmi3SetDebugLogging, 0, fmu_set_debug_logging(inst, loggingOn, nCategories, categories))
+}
 
 /* Log through the importer's logger before an instance exists. */
 static void log_without_instance(fmi3InstanceEnvironment environment, fmi3LogMessageCallback log_message,
@@ -229,14 +231,15 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean tolera
     return STATUS(setup == FMU_OK ? fmu_enter_initialization_mode(inst) : setup);
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
+fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
     CALL(fmi3ExitInitializationMode, 0, fmu_exit_initialization_mode(inst))
+}
 
-fmi3Status fmi3EnterEventMode(fmi3Instance instance) CALL(fmi3EnterEventMode, 0, fmu_enter_event_mode(inst))
+fmi3Status fmi3EnterEventMode(fmi3Instance instance) { CALL(fmi3EnterEventMode, 0, fmu_enter_event_mode(inst)) }
 
-fmi3Status fmi3Terminate(fmi3Instance instance) CALL(fmi3Terminate, 0, fmu_terminate(inst))
+fmi3Status fmi3Terminate(fmi3Instance instance) { CALL(fmi3Terminate, 0, fmu_terminate(inst)) }
 
-fmi3Status fmi3Reset(fmi3Instance instance) CALL(fmi3Reset, 0, fmu_reset(inst))
+fmi3Status fmi3Reset(fmi3Instance instance) { CALL(fmi3Reset, 0, fmu_reset(inst)) }
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discreteStatesNeedUpdate,
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
@@ -490,85 +493,33 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueRe
 
 /* ---- clocks: none ---- */
 
-fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                        fmi3Clock values[]) {
-    BEGIN_MASK("fmi3GetClock", ANY_LIVE_STATE, 0)
-    (void)values;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
+/* A call on clocks of an FMU that has none: any value reference is refused, naming it
+ * (no_variables); `parameters` are the call's after nValueReferences, `unused` casts them to
+ * void. */
+#define NO_CLOCKS(Name, parameters, unused)                                                       \
+    fmi3Status Name(fmi3Instance instance, const fmi3ValueReference valueReferences[],            \
+                    size_t nValueReferences, PARAMETERS parameters) {                             \
+        BEGIN_MASK(#Name, ANY_LIVE_STATE, 0)                                                       \
+        unused;                                                                                    \
+        return no_variables(inst, "Clock", valueReferences, nValueReferences);                     \
+    }
+#define PARAMETERS(...) __VA_ARGS__
 
-fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
-                        const fmi3Clock values[]) {
-    BEGIN_MASK("fmi3SetClock", ANY_LIVE_STATE, 0)
-    (void)values;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                  size_t nValueReferences, fmi3Float64 intervals[],
-                                  fmi3IntervalQualifier qualifiers[]) {
-    BEGIN_MASK("fmi3GetIntervalDecimal", ANY_LIVE_STATE, 0)
-    (void)intervals;
-    (void)qualifiers;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                   size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
-                                   fmi3IntervalQualifier qualifiers[]) {
-    BEGIN_MASK("fmi3GetIntervalFraction", ANY_LIVE_STATE, 0)
-    (void)counters;
-    (void)resolutions;
-    (void)qualifiers;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, fmi3Float64 shifts[]) {
-    BEGIN_MASK("fmi3GetShiftDecimal", ANY_LIVE_STATE, 0)
-    (void)shifts;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-    BEGIN_MASK("fmi3GetShiftFraction", ANY_LIVE_STATE, 0)
-    (void)counters;
-    (void)resolutions;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                  size_t nValueReferences, const fmi3Float64 intervals[]) {
-    BEGIN_MASK("fmi3SetIntervalDecimal", ANY_LIVE_STATE, 0)
-    (void)intervals;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                   size_t nValueReferences, const fmi3UInt64 counters[],
-                                   const fmi3UInt64 resolutions[]) {
-    BEGIN_MASK("fmi3SetIntervalFraction", ANY_LIVE_STATE, 0)
-    (void)counters;
-    (void)resolutions;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                               size_t nValueReferences, const fmi3Float64 shifts[]) {
-    BEGIN_MASK("fmi3SetShiftDecimal", ANY_LIVE_STATE, 0)
-    (void)shifts;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
-
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
-                                size_t nValueReferences, const fmi3UInt64 counters[],
-                                const fmi3UInt64 resolutions[]) {
-    BEGIN_MASK("fmi3SetShiftFraction", ANY_LIVE_STATE, 0)
-    (void)counters;
-    (void)resolutions;
-    return no_variables(inst, "Clock", valueReferences, nValueReferences);
-}
+NO_CLOCKS(fmi3GetClock, (fmi3Clock values[]), (void)values)
+NO_CLOCKS(fmi3SetClock, (const fmi3Clock values[]), (void)values)
+NO_CLOCKS(fmi3GetIntervalDecimal, (fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]),
+          (void)intervals; (void)qualifiers)
+NO_CLOCKS(fmi3GetIntervalFraction,
+          (fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]),
+          (void)counters; (void)resolutions; (void)qualifiers)
+NO_CLOCKS(fmi3GetShiftDecimal, (fmi3Float64 shifts[]), (void)shifts)
+NO_CLOCKS(fmi3GetShiftFraction, (fmi3UInt64 counters[], fmi3UInt64 resolutions[]), (void)counters; (void)resolutions)
+NO_CLOCKS(fmi3SetIntervalDecimal, (const fmi3Float64 intervals[]), (void)intervals)
+NO_CLOCKS(fmi3SetIntervalFraction, (const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]),
+          (void)counters; (void)resolutions)
+NO_CLOCKS(fmi3SetShiftDecimal, (const fmi3Float64 shifts[]), (void)shifts)
+NO_CLOCKS(fmi3SetShiftFraction, (const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]),
+          (void)counters; (void)resolutions)
 
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime) {
@@ -621,25 +572,31 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 
 /* ---- FMU state (fmu_snapshot.c) ---- */
 
-fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     CALL(fmi3GetFMUState, 0, fmu_get_fmu_state(inst, FMUState))
+}
 
-fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState)
+fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
     CALL(fmi3SetFMUState, 0, fmu_set_fmu_state(inst, FMUState))
+}
 
-fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
+fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
     CALL(fmi3FreeFMUState, 0, fmu_free_fmu_state(inst, FMUState))
+}
 
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
+fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size) {
     CALL(fmi3SerializedFMUStateSize, 0, fmu_serialized_fmu_state_size(inst, FMUState, size))
+}
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
-                                 size_t size)
+                                 size_t size) {
     CALL(fmi3SerializeFMUState, 0, fmu_serialize_fmu_state(inst, FMUState, serializedState, size))
+}
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
-                                   fmi3FMUState *FMUState)
+                                   fmi3FMUState *FMUState) {
     CALL(fmi3DeserializeFMUState, 0, fmu_deserialize_fmu_state(inst, serializedState, size, FMUState))
+}
 
 /* ---- partial derivatives ---- */
 
@@ -714,38 +671,45 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueRefere
 
 /* ---- Model Exchange ---- */
 
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
     CALL(fmi3EnterContinuousTimeMode, ME_ONLY, fmu_enter_continuous_time_mode(inst))
+}
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+                                       fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
     CALL(fmi3CompletedIntegratorStep, ME_ONLY,
          fmu_completed_integrator_step(inst, noSetFMUStatePriorToCurrentPoint, enterEventMode, terminateSimulation,
                                        sizeof(fmi3Boolean)))
+}
 
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) CALL(fmi3SetTime, ME_ONLY, fmu_set_time(inst, time))
+fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) { CALL(fmi3SetTime, ME_ONLY, fmu_set_time(inst, time)) }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
-                                   size_t nContinuousStates)
+                                   size_t nContinuousStates) {
     CALL(fmi3SetContinuousStates, ME_ONLY,
          fmu_set_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"))
+}
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[],
-                                             size_t nContinuousStates)
+                                             size_t nContinuousStates) {
     CALL(fmi3GetContinuousStateDerivatives, ME_ONLY, fmu_get_state_derivatives(inst, derivatives, nContinuousStates))
+}
 
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
     CALL(fmi3GetEventIndicators, ME_ONLY,
          fmu_get_event_indicators(inst, eventIndicators, nEventIndicators, "nEventIndicators"))
+}
 
-fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates)
+fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
     CALL(fmi3GetContinuousStates, ME_ONLY,
          fmu_get_continuous_states(inst, continuousStates, nContinuousStates, "continuousStates"))
+}
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
-                                             size_t nContinuousStates)
+                                             size_t nContinuousStates) {
     CALL(fmi3GetNominalsOfContinuousStates, ME_ONLY,
          fmu_get_state_nominals(inst, nominals, nContinuousStates, "nominals"))
+}
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
     BEGIN(fmi3GetNumberOfEventIndicators, ME_ONLY)
@@ -763,7 +727,7 @@ fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nConti
 
 /* ---- Co-Simulation ---- */
 
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) CALL(fmi3EnterStepMode, CS_ONLY, fmu_enter_step_mode(inst))
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) { CALL(fmi3EnterStepMode, CS_ONLY, fmu_enter_step_mode(inst)) }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                     size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],

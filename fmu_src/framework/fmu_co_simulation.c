@@ -41,7 +41,7 @@ FmuAdvance fmu_advance(FmuInstance *inst, double h) {
     }
     if (model_state_count > 0) {
         if (!model_step(inst->workspace, &inst->values, inst->time, h, inst)) return FMU_ADVANCE_FAILED;
-        inst->computed = FMU_COMPUTED_NOTHING;
+        fmu_values_changed(inst, FMU_CHANGED_VALUES);
     }
     inst->time += h;
     inst->last_successful_time = inst->time;

@@ -5,8 +5,9 @@
  * data, checked by FMU_ENTER), the mapping of its types and value references onto the
  * value table, and its words (FmuApi). Each function here is then the body of a call:
  * it checks the call's arguments, logs why it refuses one, and returns an FmuStatus whose
- * values are those of fmi2Status and fmi3Status. A failure of the model itself (invalid
- * parameters, a failed step) moves the instance to the error state (fmu_model_failed). */
+ * values are those of fmi2Status and fmi3Status. Model Exchange's calls are in
+ * fmu_model_exchange.h. A failure of the model itself (invalid parameters, a failed step)
+ * moves the instance to the error state (fmu_model_failed). */
 #ifndef FMU_CORE_H
 #define FMU_CORE_H
 
@@ -14,6 +15,7 @@
 #include <stddef.h>
 
 #include "fmu_instance.h"
+#include "fmu_update.h"
 
 /* the values of fmi2Status and fmi3Status (FMU_STATUS_MATCHES checks it) */
 typedef enum { FMU_OK, FMU_WARNING, FMU_DISCARD, FMU_FAILED, FMU_FATAL_STATUS } FmuStatus;
@@ -32,12 +34,13 @@ typedef enum { FMU_OK, FMU_WARNING, FMU_DISCARD, FMU_FAILED, FMU_FATAL_STATUS } 
     inst->call = (function);                                                                       \
     if (!fmu_call_allowed(inst, mask, only)) return refused;
 
-/* The body of an API function that is one expression of the core, for a layer whose
- * status type is Status: enter (FMU_ENTER), then return the expression's status. */
+/* The statements of an API function that is one expression of the core, for a layer whose
+ * status type is Status: enter (FMU_ENTER), then return the expression's status. The
+ * function keeps its braces: `fmi2Status fmi2Reset(fmi2Component c) { CALL(...) }`. */
 #define FMU_CALL(handle, function, mask, only, Status, expression)                                  \
-    { FMU_ENTER(handle, function, mask, only, (Status)FMU_FAILED) return (Status)(expression); }
+    FMU_ENTER(handle, function, mask, only, (Status)FMU_FAILED) return (Status)(expression);
 
-/* ---- refusals (fmu_life_cycle.c) ---- */
+/* ---- refusals (fmu_log.c) ---- */
 
 /* A failure of the model: the simulation cannot go on with this instance (error state). */
 FmuStatus fmu_model_failed(FmuInstance *instance);
@@ -140,52 +143,7 @@ FmuStatus fmu_directional(FmuInstance *instance, const unsigned unknown[], size_
 FmuStatus fmu_adjoint(FmuInstance *instance, const unsigned unknown[], size_t n_unknown, const unsigned known[],
                       size_t n_known, const double seed[], double sensitivity[]);
 
-/* ---- Model Exchange (fmu_model_exchange.c) ---- */
-
-/* Set the time; refuses (and logs) a non-finite one. */
-FmuStatus fmu_set_time(FmuInstance *instance, double time);
-
-/* Set the continuous states; refuses a wrong size, NULL or a non-finite element, naming it.
- * Inline: with fmu_get_state_derivatives the hot pair of every Model Exchange integrator. */
-static inline FmuStatus fmu_set_continuous_states(FmuInstance *instance, const double *x, size_t n,
-                                                  const char *what) {
-    if (!fmu_state_array_valid(instance, x, n, what)) return FMU_FAILED;
-    /* all checked before any is written: a refused call changes nothing. x * 0 is 0 for
-     * finite x and NaN for inf or NaN, so one sum tells whether all are finite */
-    double probe = 0.0;
-    for (size_t i = 0; i < n; i++) probe += x[i] * 0.0;
-    if (probe != 0.0) {
-        fmu_refuse_non_finite_state(instance, x);
-        return FMU_FAILED;
-    }
-    if (!instance->state_block) {
-        fmu_store_states(instance, x);
-        return FMU_OK;
-    }
-    for (size_t i = 0; i < n; i++) instance->state_block[i] = x[i];
-    instance->computed = FMU_COMPUTED_NOTHING;
-    return FMU_OK;
-}
-
-/* The state derivatives into dx, n of them; a model that cannot compute them fails. */
-static inline FmuStatus fmu_get_state_derivatives(FmuInstance *instance, double *dx, size_t n) {
-    if (!fmu_state_array_valid(instance, dx, n, "derivatives")) return FMU_FAILED;
-    return fmu_get_derivatives(instance, dx) ? FMU_OK : fmu_model_failed(instance);
-}
-
-/* Copy the continuous states or their nominal values into x. */
-FmuStatus fmu_get_continuous_states(FmuInstance *instance, double *x, size_t n, const char *what);
-FmuStatus fmu_get_state_nominals(FmuInstance *instance, double *x, size_t n, const char *what);
-
-/* The end of an integrator step: no event to enter, never a request to stop. Both flags
- * (FMI Booleans of flag_size bytes, false when all bytes are zero: fmi2Boolean is an int,
- * fmi3Boolean a bool) must be given; they are cleared. */
-FmuStatus fmu_completed_integrator_step(FmuInstance *instance, bool no_set_state_prior, void *enter_event_mode,
-                                        void *terminate_simulation, size_t flag_size);
-
-/* The models have no event indicators: only n = 0 (named `what`) is accepted, and nothing
- * is written into indicators. */
-FmuStatus fmu_get_event_indicators(FmuInstance *instance, double *indicators, size_t n, const char *what);
+/* ---- Model Exchange: fmu_model_exchange.h ---- */
 
 /* ---- Co-Simulation (fmu_co_simulation.c) ---- */
 

@@ -23,8 +23,7 @@ void fmu_instance_reset(FmuInstance *inst) {
     inst->time = inst->start_time = inst->stop_time = 0.0;
     inst->stop_time_defined = inst->tolerance_defined = false;
     inst->tolerance = 0.0;
-    inst->parameters_dirty = true;
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_PARAMETERS);
     inst->last_successful_time = 0.0;
     fmu_forget_integration(inst);
 }

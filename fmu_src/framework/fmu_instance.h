@@ -1,6 +1,6 @@
 /* The FMI-version-independent state of an FMU instance and the services the framework's
  * files give each other: the instance and its life-cycle state, logging, the call check,
- * the value table and its lazy evaluation, the Model Exchange vectors, the Co-Simulation
+ * the value table, the Model Exchange vectors, the Co-Simulation
  * step and its integrators. What an FMI call does is in fmu_core.h, which the FMI 2.0 and
  * FMI 3.0 layers (fmi2/, fmi3/) map their APIs onto; a model sees only fmu_model.h. */
 #ifndef FMU_INSTANCE_H
@@ -69,6 +69,7 @@ struct FmuInstance {
     bool tolerance_defined;
     double tolerance;
 
+    /* the cache of lazy evaluation: written by fmu_update.h and fmu_update.c only */
     bool parameters_dirty;   /* parameters changed since model_apply_parameters */
     FmuComputed computed;    /* what model_calculate has computed since the values last changed */
 
@@ -112,7 +113,7 @@ void fmu_log(FmuInstance *instance, FmuLogLevel level, const char *format, ...) 
 /* Enable a category by name; false when the model does not declare it. */
 bool fmu_enable_log_category(FmuInstance *instance, const char *category, bool on);
 
-/* ---- the call check (fmu_life_cycle.c) ---- */
+/* ---- the call check (fmu_log.c) ---- */
 
 /* Which interface type an API function belongs to. */
 typedef enum { FMU_ANY_INTERFACE = 0, FMU_ME_ONLY = 1, FMU_CS_ONLY = 2 } FmuInterfaceOnly;
@@ -141,40 +142,11 @@ const FmuVariable *fmu_variable(const FmuInstance *instance, FmuType type, unsig
 /* Record that a variable was written, so that dependent values are recomputed. */
 void fmu_touch(FmuInstance *instance, const FmuVariable *variable);
 
-/* ---- lazy evaluation (fmu_update.c) ---- */
-
-/* Validate changed parameters (and the integrator they choose) and let the model derive
- * what it needs from them; false, logged, when they are invalid. */
-bool fmu_apply_parameters(FmuInstance *instance);
-
-/* Bring the calculated variables up to date: all of them, or (FMU_COMPUTED_DERIVATIVES)
- * at least the state derivatives; applies changed parameters first. */
-bool fmu_update_to(FmuInstance *instance, FmuComputed wanted);
-
-/* Bring every calculated variable up to date. */
-bool fmu_update(FmuInstance *instance);
-
-/* ---- Model Exchange: the continuous-state vectors, checked for both FMI layers
+/* ---- Model Exchange: the state derivatives, for the integrators too
  * (fmu_model_exchange.c) ---- */
 
-/* Log why `array` (named `what` in messages) is not a state-sized argument, and return
- * false (fmu_state_array_valid). */
-bool fmu_state_array_refused(FmuInstance *instance, const void *array, size_t n, const char *what);
-
-/* Is `array` (named `what` in messages) a state-sized argument: n equal to the number of
- * continuous states and not NULL? Inline, as it guards the integrators' hot calls. */
-static inline bool fmu_state_array_valid(FmuInstance *instance, const void *array, size_t n, const char *what) {
-    if (n == instance->info->n_states && (array || n == 0)) return true;
-    return fmu_state_array_refused(instance, array, n, what);
-}
-
-/* Out-of-line parts of fmu_set_continuous_states (fmu_core.h): the refusal of a non-finite
- * state (logged), the states stored through the index table. */
-bool fmu_refuse_non_finite_state(FmuInstance *instance, const double *x);
-void fmu_store_states(FmuInstance *instance, const double *x);
-
 /* The state derivatives into dx (one per continuous state: check it with
- * fmu_state_array_valid): those of the value table when they are up to date, else computed
+ * fmu_state_array_valid, fmu_model_exchange.h): those of the value table when they are up to date, else computed
  * by the model; false (logged) when they cannot be computed. */
 bool fmu_get_derivatives(FmuInstance *instance, double *dx);
 

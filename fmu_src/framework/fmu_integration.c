@@ -21,7 +21,7 @@ static bool ode_jacobian(void *user, double t, const double *x, double *J) {
     const size_t n = info->n_states;
     (void)t;
     for (size_t i = 0; i < n; i++) inst->values.real[info->state_vr[i]] = x[i];
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_VALUES);
     memset(inst->seed, 0, info->n_real * sizeof *inst->seed);
     for (size_t j = 0; j < n; j++) {
         inst->seed[info->state_vr[j]] = 1.0;
@@ -74,7 +74,7 @@ FmuAdvance fmu_integrate(FmuInstance *inst, double h) {
     /* the integrators evaluate the model at their stages, which overwrites the model's
      * workspace: nothing computed before the step stays valid (a failed step leaves the
      * states at t0, and their values are recomputed when read) */
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_VALUES);
     const bool ok = cvode ? ode_cvode_integrate(inst->cvode, &inst->ode_carry, t0, t1, inst->ode_x, rtol,
                                                 inst->ode_atol, &outcome)
                           : ode_explicit_integrate(inst->explicit_ode, &inst->ode_carry, t0, t1, inst->ode_x,
@@ -82,7 +82,7 @@ FmuAdvance fmu_integrate(FmuInstance *inst, double h) {
     /* the states of the value table: the end of the step, or its start when it failed (x is
      * then untouched; CVODE's Jacobian has evaluated the model through the table meanwhile) */
     for (size_t i = 0; i < info->n_states; i++) inst->values.real[info->state_vr[i]] = inst->ode_x[i];
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_VALUES);
     if (!ok) {
         fmu_log(inst, FMU_LOG_ERROR, "step from t = %.17g with h = %.17g failed: %s", t0, h, outcome.message);
         return FMU_ADVANCE_FAILED;

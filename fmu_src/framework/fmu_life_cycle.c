@@ -1,47 +1,7 @@
-/* The life cycle: the call check against the layer's masks, the refusals every call may
- * end in, the experiment, and the transitions between the states. */
+/* The life cycle: the experiment, and the transitions between the states. */
 #include <math.h>
 
 #include "fmu_core.h"
-
-const char *fmu_state_name(const FmuInstance *inst, FmuState state) {
-    switch (state) {
-    case FMU_INSTANTIATED: return "the instantiated state";
-    case FMU_INITIALIZATION_MODE: return "initialization mode";
-    case FMU_EVENT_MODE: return "event mode";
-    case FMU_CONTINUOUS_TIME_MODE: return "continuous-time mode";
-    case FMU_STEP_COMPLETE: return inst->api->step_state;
-    case FMU_TERMINATED: return "the terminated state";
-    case FMU_ERROR: return inst->api->error_state;
-    default: return "this state";
-    }
-}
-
-bool fmu_call_refused(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
-    if (only == FMU_ME_ONLY && inst->co_simulation)
-        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
-    else if (only == FMU_CS_ONLY && !inst->co_simulation)
-        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
-    else if (!(inst->state & mask))
-        fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s", fmu_state_name(inst, inst->state));
-    return false;
-}
-
-FmuStatus fmu_model_failed(FmuInstance *inst) {
-    inst->state = FMU_ERROR;
-    return FMU_FAILED;
-}
-
-FmuStatus fmu_unsupported(FmuInstance *inst, const char *what) {
-    fmu_log(inst, FMU_LOG_ERROR, "not supported: %s", what);
-    return FMU_FAILED;
-}
-
-bool fmu_given(FmuInstance *inst, const void *argument, const char *name) {
-    if (argument) return true;
-    fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", name);
-    return false;
-}
 
 FmuStatus fmu_setup_experiment(FmuInstance *inst, bool tolerance_defined, double tolerance, double start_time,
                                bool stop_time_defined, double stop_time) {

@@ -1,5 +1,8 @@
 /* Logging: messages formatted inside the FMU, prefixed with the call, filtered by the
- * debug-logging switch and the model's log categories, delivered through the layer's sink. */
+ * debug-logging switch and the model's log categories, delivered through the layer's sink;
+ * and the refusals every call may end in, each a message: a call not allowed now, a missing
+ * argument, a capability the FMU does not have, a failure of the model. Everything else in
+ * the framework calls these, and they call nothing of it. */
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -84,4 +87,45 @@ FmuStatus fmu_set_debug_logging(FmuInstance *inst, bool logging_on, size_t n, co
         fmu_enable_log_category(inst, category, n == 0 || listed(category, n, categories));
     }
     return FMU_OK;
+}
+
+/* ---- refusals ---- */
+
+const char *fmu_state_name(const FmuInstance *inst, FmuState state) {
+    switch (state) {
+    case FMU_INSTANTIATED: return "the instantiated state";
+    case FMU_INITIALIZATION_MODE: return "initialization mode";
+    case FMU_EVENT_MODE: return "event mode";
+    case FMU_CONTINUOUS_TIME_MODE: return "continuous-time mode";
+    case FMU_STEP_COMPLETE: return inst->api->step_state;
+    case FMU_TERMINATED: return "the terminated state";
+    case FMU_ERROR: return inst->api->error_state;
+    default: return "this state";
+    }
+}
+
+bool fmu_call_refused(FmuInstance *inst, unsigned mask, FmuInterfaceOnly only) {
+    if (only == FMU_ME_ONLY && inst->co_simulation)
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Co-Simulation");
+    else if (only == FMU_CS_ONLY && !inst->co_simulation)
+        fmu_log(inst, FMU_LOG_ERROR, "not available: the instance was created for Model Exchange");
+    else if (!(inst->state & mask))
+        fmu_log(inst, FMU_LOG_ERROR, "illegal call sequence: not allowed in %s", fmu_state_name(inst, inst->state));
+    return false;
+}
+
+FmuStatus fmu_model_failed(FmuInstance *inst) {
+    inst->state = FMU_ERROR;
+    return FMU_FAILED;
+}
+
+FmuStatus fmu_unsupported(FmuInstance *inst, const char *what) {
+    fmu_log(inst, FMU_LOG_ERROR, "not supported: %s", what);
+    return FMU_FAILED;
+}
+
+bool fmu_given(FmuInstance *inst, const void *argument, const char *name) {
+    if (argument) return true;
+    fmu_log(inst, FMU_LOG_ERROR, "%s is NULL", name);
+    return false;
 }

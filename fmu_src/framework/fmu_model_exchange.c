@@ -3,7 +3,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "fmu_core.h"
+#include "fmu_model_exchange.h"
 
 FmuStatus fmu_set_time(FmuInstance *inst, double time) {
     if (!isfinite(time)) {
@@ -11,7 +11,7 @@ FmuStatus fmu_set_time(FmuInstance *inst, double time) {
         return FMU_FAILED;
     }
     inst->time = time;
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_VALUES);
     return FMU_OK;
 }
 
@@ -35,7 +35,7 @@ bool fmu_refuse_non_finite_state(FmuInstance *inst, const double *x) {
 
 void fmu_store_states(FmuInstance *inst, const double *x) {
     for (size_t i = 0; i < inst->info->n_states; i++) inst->values.real[inst->info->state_vr[i]] = x[i];
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_VALUES);
 }
 
 bool fmu_get_derivatives(FmuInstance *inst, double *dx) {

@@ -5,6 +5,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "fmu_update.h"
+
 static const char MAGIC[8] = {'F', 'M', 'U', 'S', 'T', 'A', 'T', 'E'};
 
 /* ---- little-endian encoding, independent of the host's byte order ---- */
@@ -252,7 +254,6 @@ bool fmu_state_restore(FmuInstance *inst, const unsigned char *bytes, size_t siz
     inst->ode_carry = carry;
     inst->stiffness_warned = (flags & 4u) != 0;
     /* everything derived is recomputed from what was restored */
-    inst->parameters_dirty = true;
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_PARAMETERS);
     return true;
 }

@@ -27,7 +27,7 @@ bool fmu_apply_parameters(FmuInstance *inst) {
     const bool integrator_ok = integrator_valid(inst);
     if (!model_apply_parameters(inst->workspace, &inst->values, inst) || !integrator_ok) return false;
     inst->parameters_dirty = false;
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, FMU_CHANGED_VALUES);
     return true;
 }
 

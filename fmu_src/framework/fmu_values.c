@@ -18,8 +18,7 @@ const FmuVariable *fmu_variable(const FmuInstance *inst, FmuType type, unsigned 
 
 void fmu_touch(FmuInstance *inst, const FmuVariable *v) {
     const FmuModelInfo *info = inst->info;
-    if (v->causality == FMU_PARAMETER) inst->parameters_dirty = true;
-    inst->computed = FMU_COMPUTED_NOTHING;
+    fmu_values_changed(inst, v->causality == FMU_PARAMETER ? FMU_CHANGED_PARAMETERS : FMU_CHANGED_VALUES);
     /* before initialization a state and its start parameter are one value, except that a
      * non-finite start value stays in the parameter (ExitInitializationMode refuses it, naming
      * it): a state is never handed out non-finite */
@@ -28,7 +27,7 @@ void fmu_touch(FmuInstance *inst, const FmuVariable *v) {
         for (size_t i = 0; i < info->n_states; i++) {
             if (v->vr == info->state_vr[i]) {
                 inst->values.real[info->state_start_vr[i]] = inst->values.real[v->vr];
-                inst->parameters_dirty = true;
+                fmu_values_changed(inst, FMU_CHANGED_PARAMETERS);
             } else if (v->vr == info->state_start_vr[i] && isfinite(inst->values.real[v->vr])) {
                 inst->values.real[info->state_vr[i]] = inst->values.real[v->vr];
             }
