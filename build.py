@@ -9,9 +9,9 @@
                                        dist/tsan/); dist/*.fmu untouched (tools/hardening.py)
     python build.py fuzz --seconds N   build and run the libFuzzer harness tests/fuzz/ (tools/hardening.py)
 
-Each model is compiled from the source files its modelDescription.xml lists
-(<SourceFiles>), against C tables that tools/codegen.py generates from the same
-XML, with the FMI 2.0 headers shipped by fmpy. CVODE is linked statically from
+Each model is compiled from the C files of its source folders (MODELS; the packaged
+modelDescription.xml lists them as <SourceFiles>, docs/model_descriptions.md), against C
+tables that tools/codegen.py generates from its XML, with the FMI 2.0 headers shipped by fmpy. CVODE is linked statically from
 the system's SUNDIALS (Debian: libsundials-dev), so the FMU needs only libc and
 libm at run time. Running it twice gives the same FMU, byte for byte; a run compiles only the
 binaries whose sources, headers, generated tables, flags or compiler changed (tools/buildcache.py),
@@ -19,8 +19,8 @@ and packages every FMU again.
 
 tools/portability.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64 binaries
 (cross-compiled when x86_64-w64-mingw32-gcc is installed, or required by --platform win64).
-The XML lists what a source build compiles, with ode_cvode_unavailable.c standing in for
-CVODE; the binaries are compiled with ode_cvode.c in its place (portability.binary_sources).
+A source build compiles ode_cvode_unavailable.c, standing in for CVODE; the binaries are
+compiled with ode_cvode.c in its place (portability.binary_sources).
 Then each closed loop of tools/loops.py becomes dist/<name>.ssp (tools/ssp_writer.py).
 
 This file says what is built (MODELS, the loops) and reads the command line; the steps are in

@@ -3,7 +3,9 @@ included, cross-built from Debian's SUNDIALS sources, tools/cross.py) are in eve
 nothing but Windows and its C runtime, export exactly the FMI API, and compute what the Linux
 binaries compute: tests/c/win_driver.c, cross-compiled, runs Model Exchange (RK4 over the FMU's
 derivatives), Co-Simulation (CVODE inside the FMU), an FMU state round trip and directional and
-adjoint derivatives under wine against each DLL, and natively against the matching .so; the
+adjoint derivatives (a model without states: Co-Simulation along a trajectory of its inputs) under
+wine against each DLL, and natively against the matching .so, for every model of the build (its
+value references read from its model description); the
 outputs agree to 1e-12 (the README's claim). The serialized FMU state is the same byte string on
 both, and a state that the Linux binary saved restores in the DLL (and one the DLL saved in the
 Linux binary) and continues as it would have where it was saved.
@@ -15,6 +17,7 @@ where they fail."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import shutil
 import subprocess
@@ -25,7 +28,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from conftest import DIST, ROOT
+from conftest import DIST, ROOT, build_module
 
 sys.path.insert(0, str(ROOT / "tools"))
 import cross  # noqa: E402  (tools/cross.py: the DLL checks)
@@ -33,11 +36,13 @@ from test_fmu_state import parse_state  # noqa: E402  (the documented FMU state 
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"
-CASES = [("fmi2", "CartPole"), ("fmi3", "CartPole"), ("fmi2", "CartPoleController"), ("fmi3", "CartPoleController"),
-         ("fmi2", "CartDoublePole"), ("fmi3", "CartDoublePole")]
-# the plants' continuous states, in the order of their model descriptions (win_driver.c's kind of each)
-PLANT_STATES = {"CartPole": ("cartpole", ["q1", "q2", "qd1", "qd2"]),
-                "CartDoublePole": ("cartdoublepole", ["q1", "q2", "q3", "qd1", "qd2", "qd3"])}
+CASES = [(version, model.identifier) for model in build_module().MODELS for version in ("fmi2", "fmi3")]
+# Where a plant's runs start, at rest: a swing that stays regular for 10 s (the double pendulum falling
+# from near upright is chaotic: the platforms' last-bit differences of libm would grow to any size).
+# A model not named here starts from its XML's start values.
+SWING = {"CartPole": {"q2": 0.5}, "CartDoublePole": {"q2": math.pi - 0.5}}
+FORCE = 0.3   # a plant's first input, for the whole run
+REAL, INTEGER = ("Real", "Float64"), ("Integer", "Int32")
 TOLERANCE = 1e-11   # README: "computes what the Linux binaries compute, to 1e-11"
 
 
@@ -105,23 +110,46 @@ def _wine_env() -> dict[str, str]:
     return env
 
 
+def _trajectory(name: str) -> tuple[float, float]:
+    """(a, b): the input a + b t of a model without states, by the interface's names: the cart drifts
+    across the origin, each angle sweeps from beyond hanging down past upright (a swing-up controller
+    crosses both of its modes), the velocities stay put."""
+    if name == "q1":
+        return -0.5, 0.2
+    if name.startswith("qd"):
+        return (0.2 if name == "qd1" else -0.7), 0.0
+    return (3.2, -0.7) if name.startswith("q") else (0.0, 0.0)
+
+
 def _arguments(version: str, identifier: str, md) -> list[str]:
+    """win_driver.c's arguments for the model, from its model description (FMI 2.0 or 3.0)."""
+    states = [u.variable.derivative for u in md.derivatives]
+    inputs = [v for v in md.modelVariables if v.causality == "input" and v.type in REAL]
+    outputs = [v for v in md.modelVariables if v.causality == "output" and v.type in REAL and v not in states]
+    integers = [v for v in md.modelVariables if v.causality == "output" and v.type in INTEGER]
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    if identifier in PLANT_STATES:
-        kind, states = PLANT_STATES[identifier]
-        names = [*states, "tau1", "E", "der(qd1)"]
-    else:
-        kind, names = "controller", ["q1", "q2", "qd1", "qd2", "tau1", "mode"]
+
+    def listed(key: str, entries) -> str:
+        return f"{key}={','.join(':'.join(map(repr, e)) if isinstance(e, tuple) else str(e) for e in entries)}"
+
     token = md.instantiationToken if version == "fmi3" else md.guid
-    return [version, "LIBRARY", token, kind, *[str(vr[n]) for n in names]]
+    arguments = [version, "LIBRARY", token, listed("outputs", [v.valueReference for v in outputs])]
+    if not states:
+        return [*arguments, listed("integers", [v.valueReference for v in integers]),
+                listed("inputs", [(v.valueReference, *_trajectory(v.name)) for v in inputs])]
+    start = {**SWING.get(identifier, {}), **({inputs[0].name: FORCE} if inputs else {})}
+    return [*arguments, listed("states", [v.valueReference for v in states]),
+            listed("derivatives", [u.variable.valueReference for u in md.derivatives]),
+            listed("set", [(vr[name], value) for name, value in start.items()]),
+            listed("knowns", [v.valueReference for v in [*states, *inputs]])]
 
 
 def _parse(output: str) -> dict[str, list]:
     lines = {}
     for line in output.splitlines():
         label, *values = line.split()
-        key = f"{label} {values[0]}" if label in ("me", "cs", "controller", "jacobian", "adjoint", "restored_final") \
-            else label
+        key = f"{label} {values[0]}" if label in ("me", "cs", "outputs", "integers", "jacobian", "adjoint",
+                                                  "restored_final") else label
         lines[key] = values
     return lines
 
@@ -148,7 +176,7 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
     linux_folder, windows_folder = ("x86_64-linux", "x86_64-windows") if version == "fmi3" else ("linux64", "win64")
     so = root / "binaries" / linux_folder / f"{identifier}.so"
     dll = root / "binaries" / windows_folder / f"{identifier}.dll"
-    plant = identifier in PLANT_STATES   # with FMU states (the controller runs without)
+    plant = bool(md.derivatives)   # with FMU states (a model without states runs without)
     linux_state, windows_state = tmp_path / "linux.state", tmp_path / "windows.state"
 
     def on_linux(*files: str) -> dict[str, list]:
@@ -161,8 +189,8 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
         return "Z:" + str(path).replace("/", "\\")
 
     # Linux saves its state; the DLL saves its own and restores Linux's; Linux restores the DLL's
-    a = on_linux(*([str(linux_state)] if plant else []))
-    files = [windows_path(windows_state), windows_path(linux_state)] if plant else []
+    a = on_linux(*([f"save={linux_state}"] if plant else []))
+    files = [f"save={windows_path(windows_state)}", f"load={windows_path(linux_state)}"] if plant else []
     windows = subprocess.run(["wine", str(exe), *[windows_path(dll) if a == "LIBRARY" else a for a in arguments],
                               *files], capture_output=True, text=True, timeout=600, env=_wine_env())
     assert windows.returncode == 0, windows.stdout + windows.stderr
@@ -200,13 +228,14 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
         compare("state reals", saved["Linux"].reals, saved["Windows"].reals)
         # the DLL, restored from Linux's bytes, goes on to 10 s as Linux did from its own
         compare("restored_final (DLL from Linux's state)", a["cs 10"], b["restored_final 10"])
-        c = on_linux("-", str(windows_state))
+        c = on_linux(f"load={windows_state}")
         compare("restored_final (Linux from the DLL's state)", b["cs 10"], c["restored_final 10"])
         assert {k: v for k, v in c.items() if k != "restored_final 10"} == a   # the same run again
     for key, values in a.items():
         if key.startswith(("state_", "failures")):
             continue
-        if key.startswith("controller"):
-            assert values[-1] == b[key][-1], key  # the mode, an integer
+        if key.startswith("integers"):
+            assert values == b[key], key   # a mode: integers agree exactly
+            continue
         compare(key, values, b[key])
     assert worst <= TOLERANCE, f"largest difference {worst:.3g} ({version} {identifier})"
