@@ -3,7 +3,7 @@ binary of the FMU under test and drives the FMI 2.0 API directly (life cycles, m
 instances, 10 000 instantiate/free cycles, every call in every forbidden state, bad
 arguments, 8 threads bit for bit against one, a 10^6-step soak), run plain, under
 valgrind and under ThreadSanitizer; the seed corpora and regression inputs of the fuzz
-harnesses (FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of CartPoleController) replayed under
+harnesses (FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of both controllers) replayed under
 ASan + UBSan; and positive controls showing that a sanitizer report
 really fails a run.
 
@@ -153,7 +153,7 @@ def harness(request) -> "hardening.Harness":
 def test_fuzz_corpus_and_regressions_replay(harness, config):
     """Every seed and every input that once found a bug runs clean under ASan + UBSan and the
     harness's own checks, for each harness (fmi2, fmi3: CartPole; controller: CartPoleController;
-    tests/fuzz/README.md)."""
+    double_controller: CartDoublePoleController; tests/fuzz/README.md)."""
     binary = hardening.build_replay(config, harness=harness)
     regressions = sorted(p for p in harness.regressions.iterdir() if p.is_file())
     seeds = sorted(p for p in harness.corpus.iterdir() if p.is_file())

@@ -10,7 +10,8 @@ BuildConfig (tools/buildconfig.py).
                                         libFuzzer-free replay builds (cc), replay each one's seed corpus
                                         and regressions, then fuzz each for its share of N seconds; fails
                                         on any crash, sanitizer report, leak or timeout
-    ... fuzz --harness fmi3 --seconds N one harness only, for all N seconds (fmi2, fmi3, controller)
+    ... fuzz --harness fmi3 --seconds N one harness only, for all N seconds (fmi2, fmi3, controller,
+                                        double_controller)
     ... fuzz --integrator portable      the same with the sources of source builds (no CVODE)
 
 The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
@@ -57,13 +58,18 @@ class Harness:
     share: float
 
 
+# The harnesses know a model only from what the build generates for it (fuzz_fmi2.c: its variable
+# table; fuzz_fmi3.c: the -D flags of _fmi3_defines), so any model of the build can be fuzzed; each
+# listed here has its seed corpus and regression inputs (tests/fuzz/make_corpus.py).
 HARNESSES = {h.name: h for h in [
     Harness("fmi2", FUZZ_DIR / "fuzz_fmi2.c", "CartPole", "fmi2", FUZZ_DIR / "corpus", FUZZ_DIR / "regressions",
-            0.4),
+            0.35),
     Harness("fmi3", FUZZ_DIR / "fuzz_fmi3.c", "CartPole", "fmi3", FUZZ_DIR / "fmi3" / "corpus",
-            FUZZ_DIR / "fmi3" / "regressions", 0.4),
+            FUZZ_DIR / "fmi3" / "regressions", 0.35),
     Harness("controller", FUZZ_DIR / "fuzz_fmi2.c", "CartPoleController", "fmi2", FUZZ_DIR / "controller" / "corpus",
-            FUZZ_DIR / "controller" / "regressions", 0.2),
+            FUZZ_DIR / "controller" / "regressions", 0.15),
+    Harness("double_controller", FUZZ_DIR / "fuzz_fmi2.c", "CartDoublePoleController", "fmi2",
+            FUZZ_DIR / "double_controller" / "corpus", FUZZ_DIR / "double_controller" / "regressions", 0.15),
 ]}
 # the FMI 2.0 harness of CartPole, as before there were several
 FUZZ_HARNESS = HARNESSES["fmi2"].source

@@ -1,8 +1,8 @@
 /* libFuzzer harness of the FMI 2.0 layer: the input bytes become a sequence of FMI
- * calls on up to two instances of the model it is linked with (no dlopen): CartPole
- * (harness "fmi2") or CartPoleController ("controller", Co-Simulation only), which it
- * knows from the model's generated variable table (value references, causalities,
- * inputs, states), with arbitrary value references, values (NaN, +-inf, huge, denormal,
+ * calls on up to two instances of the model it is linked with (no dlopen): any model of
+ * the build (tools/hardening.py's HARNESSES: CartPole, the controllers), which it knows
+ * from the model's generated variable table only (value references, causalities,
+ * inputs, the number of states), with arbitrary value references, values (NaN, +-inf, huge, denormal,
  * negative), array sizes, NULL pointers, step sizes and communication points, call
  * orders, FMU states (got, set, serialized, mutated and deserialized, with or without a
  * repaired length and checksum), directional derivatives and failing memory allocators.
@@ -13,15 +13,14 @@
  * state, input, derivative or output, nor a non-finite directional derivative; a
  * state serialized by the FMU deserializes again.
  *
- *   clang -fsanitize=fuzzer,address,undefined ... (python build.py fuzz --harness fmi2|controller --seconds N)
- *   build/fuzz/fuzz_fmi2_replay FILE|DIR ...   (the same without libFuzzer, replay_main.c;
- *   build/fuzz/fuzz_controller_replay for the controller)
+ *   clang -fsanitize=fuzzer,address,undefined ... (python build.py fuzz --harness NAME --seconds N)
+ *   build/fuzz/fuzz_NAME_replay FILE|DIR ...   (the same without libFuzzer, replay_main.c)
  *
  * Work per input is bounded: at most MAX_OPS calls; Co-Simulation steps share a budget
  * of simulated time, which one step per input may exceed; and the integrators' limit of
  * internal steps per doStep is lowered from the FMU's to 10^4 (the build defines
  * ODE_MAX_STEPS_PER_CALL, tools/hardening.py): the same failure path, reached in
- * milliseconds instead of seconds. The input may choose either integrator of CartPole
+ * milliseconds instead of seconds. The input may choose either integrator of a plant
  * (Integer vr 0, `integrator`); where CVODE is not linked in (--integrator portable), choosing it is
  * refused like any invalid parameter. */
 #include <math.h>
@@ -50,7 +49,8 @@ typedef struct {
 #define FUZZ_FMU_STATE fmi2FMUstate
 #include "fuzz_common.h"
 
-#define STATES 4
+/* the model's continuous states */
+#define STATES (fmu_model_info.n_states)
 
 static fmi2ValueReference vr(Input *in) { return value_reference(in, (uint32_t)fmu_model_info.n_real); }
 
@@ -190,12 +190,10 @@ static void op_do_step(Run *run, Input *in, Slot *slot) {
     CALL(slot, fmi2DoStep, slot->c, t, h, mode & 4 ? fmi2True : fmi2False);
 }
 
-/* the model's Real inputs (at most MAX_INPUTS), in value-reference order */
-#define MAX_INPUTS 4
-
-static size_t real_inputs(fmi2ValueReference inputs[MAX_INPUTS]) {
+/* the model's Real inputs into inputs (room for every Real), in value-reference order */
+static size_t real_inputs(fmi2ValueReference *inputs) {
     size_t n = 0;
-    for (size_t k = 0; k < fmu_model_info.n_variables && n < MAX_INPUTS; k++) {
+    for (size_t k = 0; k < fmu_model_info.n_variables; k++) {
         const FmuVariable *v = &fmu_model_info.variables[k];
         if (v->type == FMU_REAL && v->causality == FMU_INPUT) inputs[n++] = v->vr;
     }
@@ -205,27 +203,31 @@ static size_t real_inputs(fmi2ValueReference inputs[MAX_INPUTS]) {
 /* a few valid steps with the inputs changing: reaches deeper states in few bytes */
 static void op_simulate(Run *run, Input *in, Slot *slot) {
     const int n = 1 + u8(in) % 8;
-    fmi2ValueReference inputs[MAX_INPUTS];
+    /* sized by the model (+ 1: malloc(0) may be NULL); the harness's own memory, which the
+     * failing allocator of the FMU does not touch */
+    fmi2ValueReference *inputs = malloc(fmu_model_info.n_real * sizeof *inputs + 1);
+    double *values = malloc(fmu_model_info.n_real * sizeof *values + 1);
+    double *x = malloc(STATES * sizeof *x + 1), *dx = malloc(STATES * sizeof *dx + 1);
+    if (!inputs || !values || !x || !dx) abort();
     const size_t n_inputs = real_inputs(inputs);
     for (int k = 0; k < n; k++) {
-        double values[MAX_INPUTS];
         for (size_t i = 0; i < n_inputs; i++) values[i] = real(in);
         CALL(slot, fmi2SetReal, slot->c, inputs, n_inputs, values);
         if (slot->co_simulation) {
             const double h = simulation_step(in, &run->budget);
-            if (h == 0.0) return;
+            if (h == 0.0) break;
             CALL(slot, fmi2DoStep, slot->c, current_time(slot), h, fmi2True);
         } else {
-            double x[STATES], dx[STATES];
             CALL(slot, fmi2GetContinuousStates, slot->c, x, STATES);
             CALL(slot, fmi2GetDerivatives, slot->c, dx, STATES);
             if (last_status == fmi2OK) {
                 finite_or_abort(dx, STATES, "fmi2GetDerivatives");
-                for (int i = 0; i < STATES; i++) x[i] += 0.01 * dx[i];
+                for (size_t i = 0; i < STATES; i++) x[i] += 0.01 * dx[i];
                 CALL(slot, fmi2SetContinuousStates, slot->c, x, STATES);
             }
         }
     }
+    free(inputs), free(values), free(x), free(dx);
 }
 
 static void op_model_exchange(Input *in, Slot *slot) {

@@ -336,12 +336,12 @@ static void op_do_step(Run *run, Input *in, Slot *slot) {
 /* a few valid steps (CS) or Euler steps through the ME functions with the inputs changing */
 static void op_simulate(Run *run, Input *in, Slot *slot) {
     const int n = 1 + u8(in) % 8;
-    fmi3ValueReference inputs[4];
+    fmi3ValueReference inputs[N_VR];
     size_t n_inputs = 0;
-    for (uint32_t k = 0; k < N_VR && n_inputs < 4; k++)
+    for (uint32_t k = 0; k < N_VR; k++)
         if (VARIABLES[k] == 'u') inputs[n_inputs++] = k;
     for (int k = 0; k < n; k++) {
-        double values[4];
+        double values[N_VR];
         for (size_t i = 0; i < n_inputs; i++) values[i] = real(in);
         CALL(slot, fmi3SetFloat64, slot->c, inputs, n_inputs, values, n_inputs);
         if (co_simulation(slot)) {
@@ -349,7 +349,7 @@ static void op_simulate(Run *run, Input *in, Slot *slot) {
             if (h == 0.0) return;
             do_step(slot, current_time(slot), h, 0);
         } else {
-            double x[STATES], dx[STATES];
+            double x[STATES + 1], dx[STATES + 1];   /* + 1: a model without states */
             CALL(slot, fmi3GetContinuousStates, slot->c, x, STATES);
             CALL(slot, fmi3GetContinuousStateDerivatives, slot->c, dx, STATES);
             if (last_status == fmi3OK) {

@@ -5,6 +5,7 @@ hand-written regression inputs (crash inputs the fuzzer writes are copied there 
     tests/fuzz/corpus/, regressions/              fuzz_fmi2.c on CartPole
     tests/fuzz/fmi3/corpus/, fmi3/regressions/    fuzz_fmi3.c on CartPole (FMI 3.0)
     tests/fuzz/controller/corpus/, .../regressions/  fuzz_fmi2.c on CartPoleController
+    tests/fuzz/double_controller/corpus/, .../regressions/  fuzz_fmi2.c on CartDoublePoleController
 
 Run it again after changing a harness's encoding:
 
@@ -198,6 +199,53 @@ CONTROLLER_REGRESSIONS = {
     + fmu_state(4, 1, 1, 0b11, *field_edit(7 + C_Q2, *r("nan"))) + fmu_state(1, 1) + get_real([C_Q2, C_TAU1]),
 }
 
+# ---- CartDoublePoleController through fuzz_fmi2.c (its value references:
+# fmu_src/cartdoublepole_controller/modelDescription.xml)
+
+D_M1, D_M2, D_M3, D_M_ROD2, D_M_ROD3, D_L2, D_L3, D_G, D_FP, D_FA2, D_FA3, D_U_MAX = range(12)
+D_R_TAU1 = 18
+D_Q1, D_Q2, D_Q3, D_QD1, D_QD2, D_QD3, D_TAU1, D_TAU2, D_TAU3 = range(19, 28)
+D_GAINS = list(range(28, 34))   # K_q1 .. K_qd3
+
+DOUBLE_CONTROLLER_SEEDS = {
+    # near upright: the LQR, then far from upright (the limit u_max)
+    "balance": bytes([CS_READY]) + simulate([(0.0, 0.05, -0.05, 0.0, 0.0, 0.0), (0.1, 0.1, 0.0, 0.5, -0.5, 0.2),
+                                             (0.0, 3.0, -3.0, 0.0, 0.0, 0.0)], 0)
+    + get_real([D_TAU1, D_TAU2, D_TAU3, *D_GAINS]) + op(TERMINATE) + get_real([D_TAU1]) + op(RESET),
+    "tunable_u_max": bytes([CS_READY]) + set_real([(D_U_MAX, 0.5)]) + simulate([(0.0, 0.3, 0.0, 0.0, 0.0, 0.0)], 0)
+    + get_real([D_TAU1]) + set_real([(D_U_MAX, "nan")]) + step(0.01) + set_real([(D_U_MAX, -1.0)]) + step(0.01),
+    "setup_parameters": bytes([CS_FRESH]) + set_real([(D_M1, 2.0), (D_L2, 1.0), (D_M_ROD3, 0.1), (D_R_TAU1, 1.0)])
+    + op(SETUP, 3, r(1e-6), r(0.0), r(10.0)) + op(ENTER_INIT) + op(EXIT_INIT) + get_real(D_GAINS)
+    + step(0.5) + step(100.0),
+    "bad_parameters": bytes([CS_FRESH]) + set_real([(D_R_TAU1, 0.0), (D_L3, -1.0), (D_FA2, "nan"), (D_G, "inf")])
+    + op(ENTER_INIT) + op(EXIT_INIT) + get_real([D_GAINS[0], D_TAU1]) + op(RESET) + set_real([(D_M3, 0.0)])
+    + op(ENTER_INIT) + op(EXIT_INIT),
+    "bad_inputs": bytes([CS_READY]) + set_real([(D_Q1, "nan"), (D_Q2, "inf"), (D_QD1, 1e300)]) + step(0.01)
+    + get_real([D_TAU1]) + set_real([(D_Q3, 1e154), (D_QD3, -1e154)]) + step(0.01),
+    "state_round_trip": bytes([CS_READY]) + simulate([(0.0, 0.2, -0.1, 0.0, 0.0, 0.0)], 4) + fmu_state(0, 0)
+    + fmu_state(3, 0) + simulate([(0.0, 0.1, 0.0, 0.0, 0.0, 0.0)], 4) + fmu_state(1, 0) + fmu_state(5, 1)
+    + fmu_state(2, 0),
+    "state_mutated": bytes([CS_READY]) + fmu_state(0, 1) + fmu_state(3, 1)
+    + fmu_state(4, 2, 3, 0b11, 60, 130, *r("nan"), 20, 200, 1, 0, 0, 0, 30, 10, 99) + fmu_state(1, 2)
+    + get_real([D_TAU1]) + step(0.01),
+    "instantiate_variants": bytes([C_ME]) + op(INSTANTIATE, 0b0000_0000, 0, slot=1)
+    + op(INSTANTIATE, 0b0100_0001, 3, 1, slot=1) + op(INSTANTIATE, 0b0000_1001, 0, slot=1)
+    + op(INSTANTIATE, 0b0000_0001, 0, slot=1) + op(FMU_STATE | 0x80, 0, 0) + op(FMU_STATE, 1, 0) + op(FREE, slot=1),
+    "failing_allocations": bytes([CS_READY]) + op(FAIL_ALLOCATION, 0) + fmu_state(0, 0) + op(FAIL_ALLOCATION, 1)
+    + fmu_state(0, 1) + fmu_state(3, 1) + op(INSTANTIATE, 0b0100_0001, 2, 0, slot=1)
+    + op(FAIL_ALLOCATION, 0, slot=1) + op(RESET, slot=1),
+    "calls_and_types": bytes([CS_READY]) + op(CO_SIMULATION, 1, 2, D_Q1, D_TAU1, 1, r(0))
+    + op(CO_SIMULATION, 6, 0, D_Q1, D_Q2, 1, r(1.0)) + op(CO_SIMULATION, 7, 0, D_TAU1, D_TAU2, 1, r(0))
+    + op(MODEL_EXCHANGE, 0) + op(DIRECTIONAL, 1, 1, 0, D_TAU1, D_Q1, r(1.0)) + op(LOGGING, 2, 0, 3, 1)
+    + op(OTHER_TYPES, 1, 1, 0) + op(OTHER_TYPES, 2, 1, 0) + step(0.0) + step(-1.0) + step("nan"),
+}
+
+DOUBLE_CONTROLLER_REGRESSIONS = {
+    # the controller's twin of fmu_state_nan_input: a checksum-valid state with the input q3 = NaN is refused
+    "fmu_state_nan_input": bytes([CS_READY]) + fmu_state(0, 0) + fmu_state(3, 0)
+    + fmu_state(4, 1, 1, 0b11, *field_edit(7 + D_Q3, *r("nan"))) + fmu_state(1, 1) + get_real([D_Q3, D_TAU1]),
+}
+
 # ---- CartPole through fuzz_fmi3.c (FMI 3.0 value references: Float64 as in FMI 2.0, then the
 # Enumeration integrator (Int64), then time)
 
@@ -354,7 +402,9 @@ FMI3_REGRESSIONS = {
 
 HARNESS_INPUTS = [("corpus", SEEDS), ("regressions", REGRESSIONS), ("fmi3/corpus", FMI3_SEEDS),
                   ("fmi3/regressions", FMI3_REGRESSIONS), ("controller/corpus", CONTROLLER_SEEDS),
-                  ("controller/regressions", CONTROLLER_REGRESSIONS)]
+                  ("controller/regressions", CONTROLLER_REGRESSIONS),
+                  ("double_controller/corpus", DOUBLE_CONTROLLER_SEEDS),
+                  ("double_controller/regressions", DOUBLE_CONTROLLER_REGRESSIONS)]
 
 
 def main() -> None:
