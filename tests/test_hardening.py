@@ -51,7 +51,7 @@ def driver(config, fmu_path) -> Path:
     """The driver of the build under test (rebuilt when its source is newer)."""
     root = ROOT / "build" / (DIST.name if SANITIZED else "")
     binary = root / "test" / "fmu_driver"
-    if _stale(binary, hardening.DRIVER_SOURCE):
+    if _stale(binary, *hardening.DRIVER_SOURCES, hardening.DRIVER_SOURCE.with_suffix(".h")):
         extra = hardening.VARIANTS[VARIANT][1] if SANITIZED else []
         hardening.build_driver(config.variant(build_dir=root), extra=extra)
     return binary
@@ -123,7 +123,8 @@ def test_driver_under_valgrind(driver, cartpole_so):
 def tsan_build() -> Path:
     root = ROOT / "build" / "tsan"
     binary = root / "test" / "fmu_driver"
-    sources = [hardening.DRIVER_SOURCE, *sorted((ROOT / "fmu_src").rglob("*.[ch]"))]
+    sources = [*hardening.DRIVER_SOURCES, hardening.DRIVER_SOURCE.with_suffix(".h"),
+               *sorted((ROOT / "fmu_src").rglob("*.[ch]"))]
     if _stale(binary, *sources) or _stale(root / "CartPole" / "binaries" / "linux64" / "CartPole.so", *sources):
         done = subprocess.run([sys.executable, str(ROOT / "build.py"), "--sanitize=thread"], capture_output=True,
                               text=True, timeout=600)

@@ -41,7 +41,8 @@ import toolchain
 from buildconfig import BuildConfig, BuildError
 
 ROOT = Path(__file__).resolve().parents[1]
-DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"
+DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"   # main; its groups and what they share beside it
+DRIVER_SOURCES = [DRIVER_SOURCE, *sorted(DRIVER_SOURCE.parent.glob("fmu_driver_*.c"))]
 FUZZ_DIR = ROOT / "tests" / "fuzz"
 FUZZ_REPLAY_MAIN = FUZZ_DIR / "replay_main.c"
 
@@ -185,7 +186,7 @@ def build_driver(config: BuildConfig, out: Path | None = None, extra: list[str] 
     if extra:
         flags = [f for f in flags if not f.startswith("-O")]
     config.run([config.cc, *flags, *extra, f"-I{config.fmi_include}", f"-I{gen_dir}", f'-DCARTPOLE_GUID="{guid}"',
-                str(DRIVER_SOURCE), "-o", str(out), "-ldl", "-lpthread", "-lm"])
+                *map(str, DRIVER_SOURCES), "-o", str(out), "-ldl", "-lpthread", "-lm"])
     config.say(f"test driver: {config.shown(out)}")
     return out
 
