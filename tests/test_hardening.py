@@ -3,7 +3,7 @@ binary of the FMU under test and drives the FMI 2.0 API directly (life cycles, m
 instances, 10 000 instantiate/free cycles, every call in every forbidden state, bad
 arguments, 8 threads bit for bit against one, a 10^6-step soak), run plain, under
 valgrind and under ThreadSanitizer; the seed corpora and regression inputs of the fuzz
-harnesses (FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of CartPoleController) replayed under
+harnesses (FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of both controllers) replayed under
 ASan + UBSan; and positive controls showing that a sanitizer report
 really fails a run.
 
@@ -51,7 +51,7 @@ def driver(config, fmu_path) -> Path:
     """The driver of the build under test (rebuilt when its source is newer)."""
     root = ROOT / "build" / (DIST.name if SANITIZED else "")
     binary = root / "test" / "fmu_driver"
-    if _stale(binary, hardening.DRIVER_SOURCE):
+    if _stale(binary, *hardening.DRIVER_SOURCES, hardening.DRIVER_SOURCE.with_suffix(".h")):
         extra = hardening.VARIANTS[VARIANT][1] if SANITIZED else []
         hardening.build_driver(config.variant(build_dir=root), extra=extra)
     return binary
@@ -123,7 +123,8 @@ def test_driver_under_valgrind(driver, cartpole_so):
 def tsan_build() -> Path:
     root = ROOT / "build" / "tsan"
     binary = root / "test" / "fmu_driver"
-    sources = [hardening.DRIVER_SOURCE, *sorted((ROOT / "fmu_src").rglob("*.[ch]"))]
+    sources = [*hardening.DRIVER_SOURCES, hardening.DRIVER_SOURCE.with_suffix(".h"),
+               *sorted((ROOT / "fmu_src").rglob("*.[ch]"))]
     if _stale(binary, *sources) or _stale(root / "CartPole" / "binaries" / "linux64" / "CartPole.so", *sources):
         done = subprocess.run([sys.executable, str(ROOT / "build.py"), "--sanitize=thread"], capture_output=True,
                               text=True, timeout=600)
@@ -153,7 +154,7 @@ def harness(request) -> "hardening.Harness":
 def test_fuzz_corpus_and_regressions_replay(harness, config):
     """Every seed and every input that once found a bug runs clean under ASan + UBSan and the
     harness's own checks, for each harness (fmi2, fmi3: CartPole; controller: CartPoleController;
-    tests/fuzz/README.md)."""
+    double_controller: CartDoublePoleController; tests/fuzz/README.md)."""
     binary = hardening.build_replay(config, harness=harness)
     regressions = sorted(p for p in harness.regressions.iterdir() if p.is_file())
     seeds = sorted(p for p in harness.corpus.iterdir() if p.is_file())

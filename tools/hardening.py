@@ -10,7 +10,8 @@ BuildConfig (tools/buildconfig.py).
                                         libFuzzer-free replay builds (cc), replay each one's seed corpus
                                         and regressions, then fuzz each for its share of N seconds; fails
                                         on any crash, sanitizer report, leak or timeout
-    ... fuzz --harness fmi3 --seconds N one harness only, for all N seconds (fmi2, fmi3, controller)
+    ... fuzz --harness fmi3 --seconds N one harness only, for all N seconds (fmi2, fmi3, controller,
+                                        double_controller)
     ... fuzz --integrator portable      the same with the sources of source builds (no CVODE)
 
 The sanitized FMUs need their runtimes (libasan, libubsan or libtsan), which the
@@ -40,7 +41,8 @@ import toolchain
 from buildconfig import BuildConfig, BuildError
 
 ROOT = Path(__file__).resolve().parents[1]
-DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"
+DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"   # main; its groups and what they share beside it
+DRIVER_SOURCES = [DRIVER_SOURCE, *sorted(DRIVER_SOURCE.parent.glob("fmu_driver_*.c"))]
 FUZZ_DIR = ROOT / "tests" / "fuzz"
 FUZZ_REPLAY_MAIN = FUZZ_DIR / "replay_main.c"
 
@@ -57,13 +59,18 @@ class Harness:
     share: float
 
 
+# The harnesses know a model only from what the build generates for it (fuzz_fmi2.c: its variable
+# table; fuzz_fmi3.c: the -D flags of _fmi3_defines), so any model of the build can be fuzzed; each
+# listed here has its seed corpus and regression inputs (tests/fuzz/make_corpus.py).
 HARNESSES = {h.name: h for h in [
     Harness("fmi2", FUZZ_DIR / "fuzz_fmi2.c", "CartPole", "fmi2", FUZZ_DIR / "corpus", FUZZ_DIR / "regressions",
-            0.4),
+            0.35),
     Harness("fmi3", FUZZ_DIR / "fuzz_fmi3.c", "CartPole", "fmi3", FUZZ_DIR / "fmi3" / "corpus",
-            FUZZ_DIR / "fmi3" / "regressions", 0.4),
+            FUZZ_DIR / "fmi3" / "regressions", 0.35),
     Harness("controller", FUZZ_DIR / "fuzz_fmi2.c", "CartPoleController", "fmi2", FUZZ_DIR / "controller" / "corpus",
-            FUZZ_DIR / "controller" / "regressions", 0.2),
+            FUZZ_DIR / "controller" / "regressions", 0.15),
+    Harness("double_controller", FUZZ_DIR / "fuzz_fmi2.c", "CartDoublePoleController", "fmi2",
+            FUZZ_DIR / "double_controller" / "corpus", FUZZ_DIR / "double_controller" / "regressions", 0.15),
 ]}
 # the FMI 2.0 harness of CartPole, as before there were several
 FUZZ_HARNESS = HARNESSES["fmi2"].source
@@ -179,7 +186,7 @@ def build_driver(config: BuildConfig, out: Path | None = None, extra: list[str] 
     if extra:
         flags = [f for f in flags if not f.startswith("-O")]
     config.run([config.cc, *flags, *extra, f"-I{config.fmi_include}", f"-I{gen_dir}", f'-DCARTPOLE_GUID="{guid}"',
-                str(DRIVER_SOURCE), "-o", str(out), "-ldl", "-lpthread", "-lm"])
+                *map(str, DRIVER_SOURCES), "-o", str(out), "-ldl", "-lpthread", "-lm"])
     config.say(f"test driver: {config.shown(out)}")
     return out
 
@@ -225,20 +232,18 @@ def _harness_sources(config: BuildConfig, harness: Harness, integrator: str) -> 
     compiler flags, link arguments."""
     model = config.model(harness.model)
     gen_dir = fuzz_dir(integrator) / "gen" / model.identifier
-    parsed = codegen.generate(model.xml, gen_dir)
+    codegen.generate(model.xml, gen_dir)
     includes, link = [], ["-lm"]
     if harness.api == "fmi3":
         model = portability.fmi3_model(config, model)
-        sources = portability.model_sources(config, model, fmi3_description.api_sources(parsed.source_files), gen_dir)
         includes = _fmi3_defines(model)
         link.insert(0, "-Wl,--wrap=calloc")  # fuzz_fmi3.c's failing calloc: FMI 3.0 has no allocator callbacks
-    else:
-        sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+    sources = model.sources(gen_dir)
     includes += [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include, FUZZ_DIR]),
                  f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
     if integrator == "portable" or not model.needs_cvode:
         return sources, includes, link
-    # what the shipped binary compiles: CVODE in place of the stand-in the XML lists
+    # what the shipped binary compiles: CVODE in place of the stand-in of a source build
     sources = portability.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = toolchain.sundials()
     if sundials_include != Path("/usr/include"):
