@@ -4,7 +4,7 @@
     python build.py            build dist/CartPole.fmu (and the test library)
     python build.py --clean    remove build/ and dist/ first
     python build.py bench      benchmarks (tools/bench.py; --json, --update-readme)
-    python build.py --platform win64   also the Windows binaries (mingw-w64; tools/portability.py)
+    python build.py --platform win64   also the Windows binaries (mingw-w64; tools/fmi3_packaging.py)
     python build.py --sanitize         ASan + UBSan FMUs into dist/sanitize/ (--sanitize=thread: TSan,
                                        dist/tsan/); dist/*.fmu untouched (tools/hardening.py)
     python build.py fuzz --seconds N   build and run the libFuzzer harness tests/fuzz/ (tools/hardening.py)
@@ -17,11 +17,11 @@ libm at run time. Running it twice gives the same FMU, byte for byte; a run comp
 binaries whose sources, headers, generated tables, flags or compiler changed (tools/buildcache.py),
 and packages every FMU again.
 
-tools/portability.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64 binaries
+tools/fmi3_packaging.py adds, per model, the FMI 3.0 FMU (dist/fmi3/) and the win64 binaries
 (cross-compiled when x86_64-w64-mingw32-gcc is installed, or required by --platform win64).
 The XML lists what a source build compiles, with ode_cvode_unavailable.c standing in for
-CVODE; the binaries are compiled with ode_cvode.c in its place (portability.binary_sources).
-Then each closed loop of tools/loops.py becomes dist/<name>.ssp (tools/ssp_writer.py).
+CVODE; the binaries are compiled with ode_cvode.c in its place (fmi3_packaging.binary_sources).
+Then each closed loop of cartpole_fmu/loops.py becomes dist/<name>.ssp (cartpole_fmu/ssp_writer.py).
 
 This file says what is built (MODELS, the loops) and reads the command line; the steps are in
 tools/, and each receives one BuildConfig (tools/buildconfig.py): the models, the folders, the
@@ -35,16 +35,19 @@ import shutil
 import sys
 from pathlib import Path
 
+from cartpole_fmu import loops  # the closed loops: cartpole_fmu/loops.py
+from cartpole_fmu import ssp  # SSP files: cartpole_fmu/ssp.py reads and checks them
+from cartpole_fmu import ssp_writer  # ... cartpole_fmu/ssp_writer.py packages the loops
+
 ROOT = Path(__file__).resolve().parent
+# the build's own steps, tools/, are modules of this script and not of the installed package:
+# they are found on the path of the checkout they build (cartpole_fmu/ is found beside this file)
 sys.path.insert(0, str(ROOT / "tools"))
 import codegen  # noqa: E402
 import cross  # noqa: E402  (mingw-w64, the SUNDIALS cross build: tools/cross.py)
 import fmu_build  # noqa: E402  (compile, check and package one model: tools/fmu_build.py)
 import hardening  # noqa: E402  (--sanitize, fuzz, the C driver: tools/hardening.py)
-import loops  # noqa: E402  (the closed loops: tools/loops.py)
-import portability  # noqa: E402  (FMI 3.0 FMUs, win64 binaries: tools/portability.py)
-import ssp  # noqa: E402  (SSP files: tools/ssp.py reads and checks them)
-import ssp_writer  # noqa: E402  (... tools/ssp_writer.py packages the loops)
+import fmi3_packaging  # noqa: E402  (FMI 3.0 FMUs, win64 binaries: tools/fmi3_packaging.py)
 import toolchain  # noqa: E402  (compiler, FMI headers, SUNDIALS: tools/toolchain.py)
 from buildconfig import BuildConfig, BuildError, ModelBuild, say  # noqa: E402
 
@@ -91,13 +94,13 @@ def configure() -> BuildConfig:
                        fmi_include=toolchain.fmi_headers(), root=ROOT, build_dir=BUILD, dist=DIST, src=SRC)
 
 
-def build_all(config: BuildConfig, targets: list[portability.Platform]) -> None:
+def build_all(config: BuildConfig, targets: list[fmi3_packaging.Platform]) -> None:
     """Every model's FMUs (FMI 2.0 with the binaries of `targets`, FMI 3.0), the closed loops, the
     test library and the C test driver."""
     for model in config.models:
         parsed, binary, sources, gen_dir = fmu_build.compile_model(config, model)
-        # win64 binaries, and the FMI 3.0 FMU in dist/fmi3/ (tools/portability.py)
-        extra = portability.build_model(config, model, parsed, sources, gen_dir, targets)
+        # win64 binaries, and the FMI 3.0 FMU in dist/fmi3/ (tools/fmi3_packaging.py)
+        extra = fmi3_packaging.build_model(config, model, parsed, sources, gen_dir, targets)
         fmu_build.write_fmu(config, model, parsed, binary, sources, gen_dir, extra=extra)
     for loop in config.loops:
         config.say(f"closed loop: packaged {config.shown(ssp_writer.build_ssp(loop, config.dist))}")
@@ -116,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
                              "(tools/hardening.py); bench: the benchmarks (tools/bench.py, see build.py bench --help)")
     parser.add_argument("--clean", action="store_true", help="remove build/ and dist/ first")
     hardening.add_arguments(parser)
-    portability.add_arguments(parser)
+    fmi3_packaging.add_arguments(parser)
     args = parser.parse_args(argv)
     if args.target == "bench":  # only reached with options before it: bench takes its own
         parser.error("bench takes its own options: python build.py bench [--json PATH] [--update-readme] ...")
@@ -128,8 +131,8 @@ def main(argv: list[str] | None = None) -> int:
         config = configure()
         if hardening.requested(args):  # --sanitize, fuzz: see tools/hardening.py
             return hardening.main(args, config)
-        build_all(config, portability.platforms(args))
-    except (BuildError, codegen.ModelDescriptionError, ssp.SspError, portability.PortabilityError,
+        build_all(config, fmi3_packaging.platforms(args))
+    except (BuildError, codegen.ModelDescriptionError, ssp.SspError, fmi3_packaging.PortabilityError,
             cross.CrossError) as e:
         print(f"[build] error: {e}", file=sys.stderr)
         return 1

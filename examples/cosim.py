@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Co-simulate the closed loop described by an SSP file (default dist/CartPoleLoop.ssp,
-built from fmu_src/loops/CartPoleLoop.ssd by tools/ssp_writer.py; the double inverted
+built from fmu_src/loops/CartPoleLoop.ssd by cartpole_fmu/ssp_writer.py; the double inverted
 pendulum's loop is --ssp dist/CartDoublePoleLoop.ssp) with a small
 fixed-step master on FMPy's FMU2Slave API, with libcosim, with Ecos or with an installed OMSimulator.
 
@@ -50,15 +50,15 @@ from pathlib import Path
 
 import numpy as np
 
+# the SSP format, the loops, the FMI callbacks, the upright criterion: the package cartpole_fmu/
+from cartpole_fmu.fmi_logging import MessageLog, callbacks
+from cartpole_fmu.loops import CARTPOLE_LOOP
+from cartpole_fmu.ssp import SspError, convert, load_ssp, result_dtype
+from cartpole_fmu.ssp_writer import build_ssp
+from cartpole_fmu.upright import CATCH_ANGLE, CATCH_RATE, upright, wrap  # noqa: F401 (CATCH_*, wrap: part of the API)
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE / "cosim"))   # the other engines' runners
-sys.path.insert(0, str(ROOT / "tools"))   # the SSP format, the loops, the FMI callbacks
-from fmi_logging import MessageLog, callbacks  # noqa: E402
-from loops import CARTPOLE_LOOP  # noqa: E402
-from ssp import SspError, convert, load_ssp, result_dtype  # noqa: E402
-from ssp_writer import build_ssp  # noqa: E402
-from upright import CATCH_ANGLE, CATCH_RATE, upright, wrap  # noqa: E402,F401 (CATCH_*, wrap: part of the API)
 
 DEFAULT_SSP = ROOT / "dist" / "CartPoleLoop.ssp"
 COUPLINGS = ("gauss-seidel", "jacobi")
@@ -315,25 +315,25 @@ def run_fmpy(ssp: Path | str | None = None, stop_time: float | None = None, step
 
 def run_libcosim(ssp: Path | str | None = None, stop_time: float | None = None, step: float | None = None,
                  start_values: dict | None = None) -> np.ndarray:
-    """One run of libcosim on the same SSP (examples/cosim/libcosim_runner.py)."""
-    from libcosim_runner import run_libcosim as run
+    """One run of libcosim on the same SSP (examples/engines/libcosim_runner.py)."""
+    from engines.libcosim_runner import run_libcosim as run
 
     return run(ensure_ssp(ssp), stop_time, step, start_values)
 
 
 def run_ecos(ssp: Path | str | None = None, stop_time: float | None = None, step: float | None = None,
              start_values: dict | None = None) -> np.ndarray:
-    """One run of Ecos on the same SSP (examples/cosim/ecos_runner.py)."""
-    from ecos_runner import run_ecos as run
+    """One run of Ecos on the same SSP (examples/engines/ecos_runner.py)."""
+    from engines.ecos_runner import run_ecos as run
 
     return run(ensure_ssp(ssp), stop_time, step, start_values)
 
 
 def run_omsimulator(ssp: Path | str | None = None, stop_time: float | None = None, step: float | None = None,
                     start_values: dict | None = None) -> np.ndarray:
-    """One run of an installed OMSimulator on the same SSP (examples/cosim/omsimulator_runner.py);
+    """One run of an installed OMSimulator on the same SSP (examples/engines/omsimulator_runner.py);
     start values only as the SSP gives them."""
-    from omsimulator_runner import run_omsimulator as run
+    from engines.omsimulator_runner import run_omsimulator as run
 
     if start_values:
         raise ValueError("--start is not supported with OMSimulator: it runs the SSP's own start values")

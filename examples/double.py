@@ -28,11 +28,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import cosim  # noqa: E402  (examples/cosim.py, beside this script)
+from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-import cosim  # noqa: E402  (examples/cosim.py)
-from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
 
 DEFAULT_SSP = ROOT / "dist" / "CartDoublePoleLoop.ssp"
 SETTLE_ANGLE = 0.01   # rad: both angles within this count as settled

@@ -37,10 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
+from cartpole_fmu.fmi_logging import MessageLog  # the FMI callbacks
+from cartpole_fmu.fmi_logging import callbacks as fmi_callbacks
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-from fmi_logging import MessageLog  # noqa: E402  (the FMI callbacks: tools/fmi_logging.py)
-from fmi_logging import callbacks as fmi_callbacks  # noqa: E402
 STATES = ("q1", "q2", "qd1", "qd2")
 INPUTS = ("tau1", "tau2")
 OUTPUTS = ("q1", "q2", "qd1", "qd2", "E", "tip_x", "tip_y")

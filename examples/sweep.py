@@ -25,7 +25,7 @@ success = False and the FMU's message in error; it does not stop the sweep.
 Distribution: a worker plugin ships the FMU files to every worker once (so a remote
 cluster needs no shared file system); each worker extracts them once, instantiates
 each FMU once and reuses the instances with fmi2Reset for all its runs. The code of the
-runs (tools/sweep_core.py, which this script drives) travels by value (cloudpickle), so
+runs (cartpole_fmu/sweep_core.py, which this script drives) travels by value (cloudpickle), so
 workers need only fmpy and numpy installed. A distributed run returns exactly the numbers of
 a serial run of the same cases.
 """
@@ -40,14 +40,15 @@ from pathlib import Path
 
 import numpy as np
 
+# the runs themselves (cartpole_fmu/sweep_core.py) and the upright criterion (cartpole_fmu/upright.py); the names
+# not used here are this script's API too (tests/test_sweep.py)
+from cartpole_fmu.sweep_core import (CONTROLLER_FMU, DEFAULTS, PARAMETERS, PLANT_FMU, RESULT_FIELDS,  # noqa: F401
+                                     STATES, TASKS_PER_WORKER, Settings, Simulator, grid_cases, random_cases,
+                                     run_distributed, run_serial)
+from cartpole_fmu.upright import CATCH_ANGLE, CATCH_RATE, wrap  # noqa: F401
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(ROOT / "tools"))
-# the runs themselves (tools/sweep_core.py) and the upright criterion (tools/upright.py); the names
-# not used here are this script's API too (tests/test_sweep.py)
-from sweep_core import (CONTROLLER_FMU, DEFAULTS, PARAMETERS, PLANT_FMU, RESULT_FIELDS, STATES,  # noqa: E402,F401
-                        TASKS_PER_WORKER, Settings, Simulator, grid_cases, random_cases, run_distributed, run_serial)
-from upright import CATCH_ANGLE, CATCH_RATE, wrap  # noqa: E402,F401
 
 
 # ---------------------------------------------------------------------------

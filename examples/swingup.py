@@ -23,10 +23,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE))
-import cosim  # noqa: E402  (examples/cosim.py)
+import cosim  # noqa: E402  (examples/cosim.py, beside this script)
 from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
+
+HERE = Path(__file__).resolve().parent
 
 
 def plot(result: np.ndarray, caught: float | None, u_max: float, path: Path, title: str) -> None:

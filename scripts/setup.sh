@@ -37,6 +37,12 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
     .venv/bin/python -m pip install -q -r requirements.txt
     echo "$want" > "$stamp"
 fi
+# the run-time package cartpole_fmu/ (pyproject.toml), editable: the examples and the tests import
+# this checkout's copy, edits included
+if ! .venv/bin/python -c 'import pathlib, sys, cartpole_fmu; sys.exit(pathlib.Path(cartpole_fmu.__file__).parent != pathlib.Path("cartpole_fmu").resolve())' >/dev/null 2>&1; then
+    echo "[setup] installing cartpole_fmu/ (editable) into .venv"
+    .venv/bin/python -m pip install -q --no-deps -e .
+fi
 # a real browser for the FMUs' documentation page (tests/test_documentation.py: headless Chromium)
 if ! command -v chromium >/dev/null 2>&1; then
     sudo=""

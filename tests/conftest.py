@@ -22,8 +22,17 @@ FMU = DIST / "CartPole.fmu"
 CONTROLLER_FMU = DIST / "CartPoleController.fmu"
 TEST_LIBRARY = ROOT / "build" / (DIST.name if SANITIZED else "") / "test" / "libmechanics.so"
 
-sys.path.insert(0, str(Path(__file__).parent))
-sys.path.insert(0, str(ROOT / "tools"))    # the build's modules (buildconfig, fmu_build, ...), fmi_logging
+TESTS = Path(__file__).resolve().parent
+# what the tests import, for a Python process a test starts: pyproject.toml's pythonpath (build.py,
+# examples/, tools/) and tests/ (pytest's rootdir insertion)
+IMPORT_PATH = [TESTS, ROOT, ROOT / "examples", ROOT / "tools"]
+
+
+def child_env(**extra: str) -> dict[str, str]:
+    """os.environ for a Python child that imports the tests' modules as the tests do."""
+    path = [str(p) for p in IMPORT_PATH] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(path), **extra}
+
 
 # builds of copies of the tree (test_interface's rebuild) reuse this tree's SUNDIALS cross build
 os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
@@ -82,7 +91,7 @@ class LogCapture:
 def capturing_callbacks(logger: "LogCapture"):
     """FMI callbacks whose logger records into `logger`. FMPy's C proxy formats the
     variadic message (the FMU passes it as "%s", message) before Python sees it."""
-    import fmi_logging
+    from cartpole_fmu import fmi_logging
 
     return fmi_logging.callbacks(logger)
 

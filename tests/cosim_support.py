@@ -1,19 +1,15 @@
 """What the co-simulation tests of both loops share (tests/test_cosim.py, tests/test_double_loop.py):
-examples/, its engine runners (examples/cosim/) and tools/ on the path, and a loop run on every engine."""
+a loop run on every engine (FMPy's master with each coupling, and the engine runners of examples/engines/)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from engines import ecos_runner, libcosim_runner  # examples/engines/
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "examples"))
-sys.path.insert(0, str(ROOT / "examples" / "cosim"))
-sys.path.insert(0, str(ROOT / "tools"))
-import ecos_runner  # noqa: E402  examples/cosim/ecos_runner.py
-import libcosim_runner  # noqa: E402  examples/cosim/libcosim_runner.py
 
 
 def every_engine(master, ssp: Path, stop_time: float, step: float) -> dict[str, np.ndarray]:

@@ -17,15 +17,15 @@ import pytest
 import scipy.linalg
 from fmpy.fmi1 import FMICallException
 
+import cosim  # examples/cosim.py
+from cartpole_fmu import ssp as sspmod
+from cartpole_fmu import ssp_writer
+from cartpole_fmu.loops import CARTPOLE_LOOP
+from conftest import child_env
+from cosim_support import every_engine
+from engines import ecos_runner, libcosim_runner, omsimulator_runner  # examples/engines/
+
 ROOT = Path(__file__).resolve().parents[1]
-from cosim_support import every_engine  # noqa: E402  (examples/, examples/cosim/, tools/ on the path)
-import cosim  # noqa: E402  examples/cosim.py
-import ecos_runner  # noqa: E402
-import libcosim_runner  # noqa: E402
-import omsimulator_runner  # noqa: E402
-import ssp as sspmod  # noqa: E402  tools/ssp.py
-import ssp_writer  # noqa: E402  tools/ssp_writer.py
-from loops import CARTPOLE_LOOP  # noqa: E402  tools/loops.py
 
 STEP = 0.01
 U_MAX = 20.0
@@ -255,8 +255,6 @@ assert sim.init(0.0, "start")
 sim.step(1)
 """,
     "fmpy": """
-import sys
-sys.path[:0] = [ROOT + "/examples", ROOT + "/examples/cosim"]
 import cosim
 with cosim.FmpyMaster(SSP) as master:
     master.run(0.02, 0.01)
@@ -279,7 +277,8 @@ def test_loading_the_ssp_is_warning_free(ssp_path, engine):
     plant: Non-input causality for variable plant:q1', x4, twice, for an initial state
     bound to the outputs q1 ... qd2)."""
     code = f"SSP = {str(ssp_path)!r}\nROOT = {str(ROOT)!r}\n" + LOADERS[engine] + "print('loaded')\n"
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT,
+                          env=child_env())
     output = done.stdout + done.stderr
     assert done.returncode == 0 and "loaded" in done.stdout, output
     complaints = [line for line in output.splitlines() if re.search(r"warn|error|non-input", line, re.IGNORECASE)

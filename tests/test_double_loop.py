@@ -24,14 +24,14 @@ from fmpy.fmi1 import FMICallException
 import double_pole_reference as ref
 from conftest import DIST, SANITIZED, _Instances, value_references
 
+import cosim  # examples/cosim.py
+from cartpole_fmu import ssp as sspmod
+from cartpole_fmu import ssp_writer
+from cartpole_fmu.loops import DOUBLE_POLE_LOOP
+from cosim_support import every_engine
+from engines import ecos_runner, libcosim_runner  # examples/engines/
+
 ROOT = Path(__file__).resolve().parents[1]
-from cosim_support import every_engine  # noqa: E402  (examples/, examples/cosim/, tools/ on the path)
-import cosim  # noqa: E402  examples/cosim.py
-import ecos_runner  # noqa: E402
-import libcosim_runner  # noqa: E402
-import ssp as sspmod  # noqa: E402  tools/ssp.py
-import ssp_writer  # noqa: E402  tools/ssp_writer.py
-from loops import DOUBLE_POLE_LOOP  # noqa: E402  tools/loops.py
 
 PLANT_FMU = DIST / "CartDoublePole.fmu"
 CONTROLLER_FMU = DIST / "CartDoublePoleController.fmu"

@@ -41,10 +41,9 @@ from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2FMUstate, fmi2LastSuccessfulTime
 
-from conftest import CONTROLLER_FMU, LogCapture, instantiate
+from conftest import CONTROLLER_FMU, LogCapture, child_env, instantiate
 
 ROOT = Path(__file__).resolve().parents[1]
-TESTS_DIR = Path(__file__).resolve().parent
 
 FMI2_OK, FMI2_ERROR = 0, 3
 MAGIC = b"FMUSTATE"
@@ -530,9 +529,10 @@ def _continue_from_file(config_path: str) -> None:
 def run_child(function: str, config: dict, tmp_path: Path, timeout: float = 60) -> subprocess.CompletedProcess:
     path = tmp_path / f"{function}.json"
     path.write_text(json.dumps(config))
-    code = (f"import sys, faulthandler; faulthandler.enable(); sys.path.insert(0, {str(TESTS_DIR)!r}); "
+    code = (f"import faulthandler; faulthandler.enable(); "
             f"import test_fmu_state as t; t.{function}({str(path)!r})")
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout,
+                          env=child_env())
 
 
 def test_serialized_state_continues_identically_in_a_new_process(target, tmp_path, fmu_path):

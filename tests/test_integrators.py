@@ -17,7 +17,6 @@ Measured here (x86-64): default CS error at 10 s 3e-13 (1 ms) and 3e-11 (10 ms);
 
 from __future__ import annotations
 
-import io
 import re
 import subprocess
 import sys
@@ -30,7 +29,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
 
 import closed_form as cf
-from conftest import instantiate
+from conftest import child_env, instantiate
 from test_simulation import X0, reference
 
 STATES = ["q1", "q2", "qd1", "qd2"]
@@ -130,7 +129,6 @@ def test_restored_state_replays_bit_for_bit(fmu_path, tmp_path, integrator):
 
     script = textwrap.dedent(f"""
         import sys, numpy as np
-        sys.path.insert(0, {str(Path(__file__).parent)!r})
         from test_integrators import _slave, _steps
         from pathlib import Path
         c, vr, _ = _slave(Path({str(fmu_path)!r}), Path({str(tmp_path)!r}), "c")
@@ -138,11 +136,12 @@ def test_restored_state_replays_bit_for_bit(fmu_path, tmp_path, integrator):
         c.enterInitializationMode()
         c.exitInitializationMode()
         c.setFMUstate(c.deSerializeFMUstate(bytes.fromhex(sys.stdin.read())))
-        np.save(sys.stdout.buffer, _steps(c, vr, {t0!r}, 40, {h!r}))
+        np.save("replayed.npy", _steps(c, vr, {t0!r}, 40, {h!r}))
     """)
-    out = subprocess.run([sys.executable, "-c", script], input=serialized.hex().encode(), capture_output=True, check=True,
-                         cwd=str(tmp_path))
-    assert np.array_equal(first, np.load(io.BytesIO(out.stdout)))
+    # the child saves into a file of its own folder: np.save on a pipe depends on the pipe's buffering
+    subprocess.run([sys.executable, "-c", script], input=serialized.hex().encode(), capture_output=True, check=True,
+                   cwd=str(tmp_path), env=child_env())
+    assert np.array_equal(first, np.load(tmp_path / "replayed.npy"))
     for fmu in (a, b):
         fmu.terminate()
         fmu.freeInstance()

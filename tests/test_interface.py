@@ -19,9 +19,9 @@ import pytest
 from fmpy.util import fmu_info
 from fmpy.validation import validate_fmu
 
+import provenance  # tools/provenance.py
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-import provenance  # noqa: E402
 
 GEN_HEADER = ROOT / "build" / "CartPole" / "gen" / "model_variables.h"
 

@@ -15,9 +15,9 @@ import pytest
 
 import closed_form as cf
 
+import linearize  # examples/linearize.py
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "examples"))
-import linearize  # noqa: E402  examples/linearize.py
 
 H = 1e-30   # complex step
 

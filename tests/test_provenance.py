@@ -14,9 +14,7 @@ import pytest
 from fmpy import read_model_description
 
 from conftest import DIST, ROOT
-
-sys.path.insert(0, str(ROOT / "tools"))
-import provenance  # noqa: E402
+import provenance  # tools/provenance.py
 
 FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu"]
 

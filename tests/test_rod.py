@@ -186,19 +186,9 @@ def test_fmi3_derivatives_and_outputs_with_rod_match_closed_form(make3, vr3):
 # ---- Gymnasium's CartPole-v1 as the reference -------------------------------------------------
 
 def real_gymnasium_cartpole():
-    """Gymnasium's cartpole module, the installed package's (examples/gymnasium.py has its name,
-    and test_cosim puts examples/ first on sys.path)."""
-    import importlib
-    import sys
-    cached = sys.modules.get("gymnasium")
-    if cached is not None and not hasattr(cached, "__path__"):   # the example script, not the package
-        del sys.modules["gymnasium"]
-    saved = list(sys.path)
-    sys.path[:] = [p for p in sys.path if not (Path(p or ".").resolve() / "gymnasium.py").exists()]
-    try:
-        return importlib.import_module("gymnasium.envs.classic_control.cartpole")
-    finally:
-        sys.path[:] = saved
+    """Gymnasium's cartpole module."""
+    from gymnasium.envs.classic_control import cartpole
+    return cartpole
 
 
 def gymnasium_env():
@@ -536,15 +526,11 @@ def gymnasium_loop_values() -> dict:
 
 @pytest.fixture(scope="module")
 def loop_runs(fmu_path, controller_fmu_path):
-    import sys
-    from pathlib import Path
-    root = Path(__file__).resolve().parents[1]
-    sys.path.insert(0, str(root / "examples"))
-    sys.path.insert(0, str(root / "examples" / "cosim"))
     import cosim
-    import libcosim_runner
-    import ssp_writer
-    from loops import CARTPOLE_LOOP
+    from cartpole_fmu import ssp_writer
+    from cartpole_fmu.loops import CARTPOLE_LOOP
+    from engines import libcosim_runner
+    root = Path(__file__).resolve().parents[1]
     ssp = ssp_writer.build_ssp(CARTPOLE_LOOP, root / "dist")
     values = gymnasium_loop_values()
     with cosim.FmpyMaster(ssp) as master:
@@ -573,15 +559,12 @@ def gymnasium_random_starts(n: int = 8, seed: int = 5) -> list[dict]:
 @pytest.mark.parametrize("engine", ["fmpy-gauss-seidel", "libcosim"])
 def test_gymnasium_cart_pole_from_random_states(fmu_path, controller_fmu_path, engine):
     """Not only from rest: from 8 random angles and rates, caught within 15 s, |q1| <= 2.4 m."""
-    import sys
-    root = Path(__file__).resolve().parents[1]
-    sys.path.insert(0, str(root / "examples"))
-    sys.path.insert(0, str(root / "examples" / "cosim"))
     import cosim
-    import libcosim_runner
-    import ssp_writer
-    from loops import CARTPOLE_LOOP
+    from cartpole_fmu import ssp_writer
+    from cartpole_fmu.loops import CARTPOLE_LOOP
+    from engines import libcosim_runner
     from test_cosim import assert_swings_up_and_holds
+    root = Path(__file__).resolve().parents[1]
     ssp = ssp_writer.build_ssp(CARTPOLE_LOOP, root / "dist")
     with cosim.FmpyMaster(ssp) as master:
         for i, start in enumerate(gymnasium_random_starts()):
@@ -598,25 +581,15 @@ def test_gymnasium_loop_jacobi_engines_agree(loop_runs):
         assert np.max(np.abs(a[name].astype(float) - b[name].astype(float))) <= 1e-9, name
 
 
-# ---- examples/gymnasium.py ---------------------------------------------------------------------
+# ---- examples/gymnasium_cartpole.py ----------------------------------------------------------
 
 def test_gymnasium_example_shows_agreement_and_accuracy(fmu_path, tmp_path):
     """The example's own numbers: from Gymnasium's states, one 20 ms step of the FMU is within
     1e-9 of the tight reference while Gymnasium's Euler step is off by > 1e-5, and the two differ
     by Gymnasium's error (to the FMU's); it writes the plot."""
-    import importlib.util
-    import sys
-    path = Path(__file__).resolve().parents[1] / "examples" / "gymnasium.py"
-    saved = list(sys.path)
-    real_gymnasium_cartpole()   # the package, in sys.modules before the example imports it
-    spec = importlib.util.spec_from_file_location("gymnasium_example", path)
-    example = importlib.util.module_from_spec(spec)
-    try:
-        spec.loader.exec_module(example)
-        r = example.run(fmu_path, episodes=2, seed=3)
-        example.main(["--fmu", str(fmu_path), "--episodes", "1", "--out", str(tmp_path)])
-    finally:
-        sys.path[:] = saved
+    import gymnasium_cartpole as example   # examples/gymnasium_cartpole.py
+    r = example.run(fmu_path, episodes=2, seed=3)
+    example.main(["--fmu", str(fmu_path), "--episodes", "1", "--out", str(tmp_path)])
     local = r["local"]   # per step: |Gymnasium - ref|, |FMU - ref|, |Gymnasium - FMU|
     assert len(local) >= 10
     assert local[:, 1].max() < 1e-9 and local[:, 0].min() > 1e-5

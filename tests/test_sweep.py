@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
+import sweep  # examples/sweep.py
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "examples"))
-import sweep  # noqa: E402
 
 # short runs: the default swing-up is caught at about 3.7 s
 SETTINGS = sweep.Settings(loop="closed", stop_time=5.0, step=0.01)

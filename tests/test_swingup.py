@@ -11,9 +11,7 @@ import pytest
 from PIL import Image
 
 from conftest import ROOT
-
-sys.path.insert(0, str(ROOT / "examples"))
-import swingup  # noqa: E402
+import swingup  # examples/swingup.py
 
 
 def trajectory(q1, q2, mode, fps=20):

@@ -27,9 +27,8 @@ from fmpy import read_model_description
 
 from conftest import DIST, ROOT
 
-sys.path.insert(0, str(ROOT / "tools"))
-import cross  # noqa: E402  (tools/cross.py: the DLL checks)
-from test_fmu_state import parse_state  # noqa: E402  (the documented FMU state format)
+import cross  # tools/cross.py: the DLL checks
+from test_fmu_state import parse_state  # the documented FMU state format
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"

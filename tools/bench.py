@@ -16,7 +16,7 @@ compiler flags), and measures, in one run so that ratios hold on a noisy machine
                   wrapped with a timer; the ctypes call's own cost is measured on a
                   trivial FMI call and reported apart)
   sweep           simulations per second of the parameter sweep of examples/sweep.py
-                  (tools/sweep_core.py), serial and on a LocalCluster of 2 worker processes
+                  (cartpole_fmu/sweep_core.py), serial and on a LocalCluster of 2 worker processes
 
     --json [PATH]      the results as JSON (stdout, or PATH); always in build/bench/results.json
     --update-readme    rewrite README.md between <!-- bench:begin --> and <!-- bench:end -->
@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Callable
 
 import codegen
-import portability
+import fmi3_packaging
 import toolchain
 from buildconfig import BuildConfig, BuildError
 
@@ -81,7 +81,7 @@ def compile_bench(config: BuildConfig) -> Path:
     model = config.model("CartPole")
     gen_dir = OUT / "gen"
     parsed = codegen.generate(model.xml, gen_dir)
-    sources = portability.binary_sources(portability.model_sources(config, model, parsed.source_files, gen_dir),
+    sources = fmi3_packaging.binary_sources(fmi3_packaging.model_sources(config, model, parsed.source_files, gen_dir),
                                          model.needs_cvode)
     sundials_include, archives = toolchain.sundials()
     chains = [other.folder / other.chain[0] for other in config.models if other.chain and other is not model]
@@ -258,7 +258,7 @@ _pool_simulator = None
 
 def _pool_init(plant_fmu: str, controller_fmu: str) -> None:
     global _pool_simulator
-    import sweep_core
+    from cartpole_fmu import sweep_core
 
     _pool_simulator = sweep_core.Simulator(plant_fmu, controller_fmu)
 
@@ -283,7 +283,7 @@ def sweep_throughput(cases_count: int, workers: int = 2, rounds: int = 3) -> dic
         return None
     import multiprocessing
 
-    import sweep_core as sweep
+    from cartpole_fmu import sweep_core as sweep
     from distributed import Client, LocalCluster
 
     axes = {"m2": list(_linspace(0.2, 1.4, max(1, cases_count // 5))), "l": list(_linspace(0.3, 1.2, 5))}

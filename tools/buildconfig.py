@@ -1,7 +1,7 @@
 """What every build step receives: the models, the folders, the compiler and its flags, and how
 to run a command and say what happened.
 
-build.py makes one BuildConfig and hands it to the tools (fmu_build, portability, hardening,
+build.py makes one BuildConfig and hands it to the tools (fmu_build, fmi3_packaging, hardening,
 bench); a variant of the build (the sanitized FMUs, a test's own build folder) is the same
 configuration with some fields replaced (``config.variant(...)``), never a module that fakes
 build.py.

@@ -1,9 +1,9 @@
 """The FMI 2.0 Linux build of one model, and the test library: generate the C tables from the
 model's XML (tools/codegen.py), compile the sources it lists into binaries/linux64/<id>.so
-(tools/portability.py: with CVODE in place of its stand-in), check the binary
+(tools/fmi3_packaging.py: with CVODE in place of its stand-in), check the binary
 (tools/toolchain.py), and package dist/<id>.fmu: the XML stamped with its generation date
 (tools/provenance.py), the binaries, sources/, documentation/ (tools/docgen.py), written by the
-one zip writer (tools/archive.py)."""
+one zip writer (cartpole_fmu/archive.py)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ from pathlib import Path
 
 import codegen
 import docgen
-import portability
+import fmi3_packaging
 import provenance
 import toolchain
-from archive import write_zip
+from cartpole_fmu.archive import write_zip
 from buildconfig import BuildConfig, ModelBuild
 
 
@@ -25,9 +25,9 @@ def compile_model(config: BuildConfig, model: ModelBuild) -> tuple[codegen.Model
     gen_dir = work / "gen"
     parsed = codegen.generate(model.xml, gen_dir)
     config.say(f"{model.identifier}: generated {config.shown(gen_dir)}/model_variables.[ch] from {model.xml.name}")
-    sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+    sources = fmi3_packaging.model_sources(config, model, parsed.source_files, gen_dir)
     binary = work / "binaries" / "linux64" / f"{model.identifier}.so"
-    if portability.compile_binary(config, model, sources, gen_dir, portability.LINUX64, binary):
+    if fmi3_packaging.compile_binary(config, model, sources, gen_dir, fmi3_packaging.LINUX64, binary):
         config.say(f"{model.identifier}: compiled {len(sources)} sources into {config.shown(binary)}")
     toolchain.check_binary(config, binary)
     return parsed, binary, sources, gen_dir
@@ -43,7 +43,7 @@ def write_fmu(config: BuildConfig, model: ModelBuild, parsed: codegen.Model, bin
         (f"binaries/linux64/{model.identifier}.so", binary.read_bytes()),
         *extra,  # binaries of other platforms
     ]
-    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *portability.headers_of(model, gen_dir)]]
+    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *fmi3_packaging.headers_of(model, gen_dir)]]
     entries.append(("documentation/index.html", docgen.render(model.doc_template, parsed, model.xml).encode()))
     if model.needs_cvode:
         entries += [(f"documentation/licenses/{name}", text) for name, text in docgen.sundials_license()]

@@ -33,11 +33,12 @@ from pathlib import Path
 
 import codegen
 import fmi3_description
+import fmi3_packaging
 import fmu_build
-import portability
-import ssp_writer
 import toolchain
 from buildconfig import BuildConfig, BuildError
+
+from cartpole_fmu import ssp_writer
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"
@@ -156,7 +157,7 @@ def build_variant(config: BuildConfig, kind: str) -> Path:
         parsed, binary, sources, gen_dir = fmu_build.compile_model(variant, model)
         fmu_build.write_fmu(variant, model, parsed, binary, sources, gen_dir)
         # the FMI 3.0 FMU (linux64) into dist/<variant>/fmi3/
-        portability.write_fmi3(variant, model, parsed, gen_dir, [portability.LINUX64])
+        fmi3_packaging.write_fmi3(variant, model, parsed, gen_dir, [fmi3_packaging.LINUX64])
     for loop in variant.loops:
         variant.say(f"closed loop: packaged {variant.shown(ssp_writer.build_ssp(loop, dist))}")
     fmu_build.build_test_library(variant)
@@ -228,18 +229,18 @@ def _harness_sources(config: BuildConfig, harness: Harness, integrator: str) -> 
     parsed = codegen.generate(model.xml, gen_dir)
     includes, link = [], ["-lm"]
     if harness.api == "fmi3":
-        model = portability.fmi3_model(config, model)
-        sources = portability.model_sources(config, model, fmi3_description.api_sources(parsed.source_files), gen_dir)
+        model = fmi3_packaging.fmi3_model(config, model)
+        sources = fmi3_packaging.model_sources(config, model, fmi3_description.api_sources(parsed.source_files), gen_dir)
         includes = _fmi3_defines(model)
         link.insert(0, "-Wl,--wrap=calloc")  # fuzz_fmi3.c's failing calloc: FMI 3.0 has no allocator callbacks
     else:
-        sources = portability.model_sources(config, model, parsed.source_files, gen_dir)
+        sources = fmi3_packaging.model_sources(config, model, parsed.source_files, gen_dir)
     includes += [*(f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include, FUZZ_DIR]),
                  f"-DODE_MAX_STEPS_PER_CALL={FUZZ_MAX_STEPS}L"]
     if integrator == "portable" or not model.needs_cvode:
         return sources, includes, link
     # what the shipped binary compiles: CVODE in place of the stand-in the XML lists
-    sources = portability.binary_sources(sources, model.needs_cvode)
+    sources = fmi3_packaging.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = toolchain.sundials()
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")

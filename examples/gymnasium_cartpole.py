@@ -19,20 +19,15 @@ each state of Gymnasium's own trajectory with the same force, one 20 ms step of 
 Gymnasium and the FMU differ by exactly Gymnasium's Euler error, and the FMU's step is
 many orders of magnitude more accurate at the same 20 ms.
 
-    python examples/gymnasium.py [--fmu dist/CartPole.fmu] [--episodes 10] [--seed 0] [--out out]
+    python examples/gymnasium_cartpole.py [--fmu dist/CartPole.fmu] [--episodes 10] [--seed 0] [--out out]
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-# this file's name is the package's: import the package, not this script
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != HERE]
-
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -42,6 +37,7 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from gymnasium.envs.classic_control.cartpole import CartPoleEnv  # noqa: E402
 from scipy.integrate import solve_ivp  # noqa: E402
 
+HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 STATE = ("q1", "q2", "qd1", "qd2")   # the FMU's order; Gymnasium's is (x, x_dot, theta, theta_dot)
 

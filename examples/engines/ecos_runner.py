@@ -33,8 +33,8 @@ from xml.etree import ElementTree
 
 import numpy as np
 
-from ssp import NS, SspError, load_ssp, result_dtype
-from ssp_writer import rewrite_ssp
+from cartpole_fmu.ssp import NS, SspError, load_ssp, result_dtype
+from cartpole_fmu.ssp_writer import rewrite_ssp
 
 for _prefix, _uri in NS.items():
     ElementTree.register_namespace(_prefix, _uri)

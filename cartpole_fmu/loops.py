@@ -1,6 +1,6 @@
 """The closed loops this project packages as SSP files (dist/<name>.ssp), described for
-tools/ssp_writer.py: build.py packages each of them after the FMUs (config.loops), the runners of
-examples/cosim/ read them back.
+cartpole_fmu/ssp_writer.py: build.py packages each of them after the FMUs (config.loops), the runners of
+examples/engines/ read them back.
 
 A new loop is one more `Loop` here: its plant and controller (model identifiers of the build's
 MODELS), their start values, its step; its SystemStructure.ssd is generated from that and from
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ssp_writer import Loop
+from .ssp_writer import Loop
 
 LOOPS_DIR = Path(__file__).resolve().parents[1] / "fmu_src" / "loops"
 

@@ -1,5 +1,5 @@
 """When the cart-pole counts as caught upright: one criterion for the co-simulation runners
-(examples/cosim.py), the sweep (tools/sweep_core.py) and the tests. Every function takes floats
+(examples/cosim.py), the sweep (cartpole_fmu/sweep_core.py) and the tests. Every function takes floats
 or numpy arrays alike."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""tools/portability.py and tools/fmi3_description.py as units: the integrator substitution, the
+"""tools/fmi3_packaging.py and tools/fmi3_description.py as units: the integrator substitution, the
 choice of platforms, and the translation of the FMI 2.0 XML refusing what it does not know."""
 
 from __future__ import annotations
@@ -10,20 +10,16 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-
-sys.path.insert(0, str(ROOT / "tools"))
-import fmi3_description  # noqa: E402
-import portability  # noqa: E402
-
-sys.path.insert(0, str(ROOT))
-import build  # noqa: E402  (build.MODELS: every model's XML)
+import build  # build.py: build.MODELS, every model's XML
+import fmi3_description  # tools/
+import fmi3_packaging  # tools/
 
 
 def test_binaries_link_cvode_where_sources_list_its_stand_in(tmp_path):
     listed = [tmp_path / "fmi2_api.c", tmp_path / "ode_explicit.c", tmp_path / "ode_cvode_unavailable.c",
               tmp_path / "model_variables.c"]
-    assert portability.binary_sources(listed, needs_cvode=True) == [*listed[:2], tmp_path / "ode_cvode.c", listed[3]]
-    assert portability.binary_sources(listed, needs_cvode=False) == listed
+    assert fmi3_packaging.binary_sources(listed, needs_cvode=True) == [*listed[:2], tmp_path / "ode_cvode.c", listed[3]]
+    assert fmi3_packaging.binary_sources(listed, needs_cvode=False) == listed
     for name in ("ode_cvode.c", "ode_cvode_unavailable.c", "ode_explicit.c"):
         assert (ROOT / "fmu_src" / "framework" / name).exists()
 
@@ -43,14 +39,14 @@ def test_xml_lists_the_explicit_integrator_and_the_cvode_stand_in():
 ])
 def test_platform_choice(choice, have_cross, expected, monkeypatch):
     gcc = "/usr/bin/x86_64-w64-mingw32-gcc" if have_cross else None
-    monkeypatch.setattr(portability.cross, "compiler", lambda: gcc)
-    assert [p.name for p in portability.platforms(argparse.Namespace(platform=choice))] == expected
+    monkeypatch.setattr(fmi3_packaging.cross, "compiler", lambda: gcc)
+    assert [p.name for p in fmi3_packaging.platforms(argparse.Namespace(platform=choice))] == expected
 
 
 def test_win64_without_the_cross_compiler_is_an_error(monkeypatch):
-    monkeypatch.setattr(portability.cross, "compiler", lambda: None)
-    with pytest.raises(portability.PortabilityError, match="scripts/setup-cross.sh"):
-        portability.platforms(argparse.Namespace(platform="win64"))
+    monkeypatch.setattr(fmi3_packaging.cross, "compiler", lambda: None)
+    with pytest.raises(fmi3_packaging.PortabilityError, match="scripts/setup-cross.sh"):
+        fmi3_packaging.platforms(argparse.Namespace(platform="win64"))
 
 
 def test_fmi3_sources_exchange_only_the_api():

@@ -35,7 +35,7 @@ import cross
 import docgen
 import fmi3_description
 import toolchain
-from archive import write_zip
+from cartpole_fmu.archive import write_zip
 from buildconfig import BuildConfig, BuildError, ModelBuild
 
 CVODE_STAND_IN = "ode_cvode_unavailable.c"

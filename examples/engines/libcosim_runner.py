@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ssp import SspError, load_ssp, result_dtype
+from cartpole_fmu.ssp import SspError, load_ssp, result_dtype
 
 NANO = 1_000_000_000
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ssp import SspError, load_ssp, result_dtype
+from cartpole_fmu.ssp import SspError, load_ssp, result_dtype
 
 
 def find_omsimulator() -> str | None:

@@ -8,7 +8,7 @@ default parameters. Closed loop: dist/CartPoleController.fmu, given the plant's 
 coupled Gauss-Seidel at each communication point (plant states -> controller inputs,
 controller tau1 -> plant tau1, then plant.doStep and controller.doStep), as
 examples/cosim.py describes. A run returns one row: the case's values, success, error, the
-final state, E and swing_up_time (tools/upright.py's criterion, from then to the end); a
+final state, E and swing_up_time (cartpole_fmu/upright.py's criterion, from then to the end); a
 run that an FMU refuses is a row with success = False and the FMU's message.
 
 Distribution: a worker plugin ships the FMU files to every worker once (so a remote
@@ -31,9 +31,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fmi_logging import MessageLog
-from fmi_logging import callbacks as fmi_callbacks
-from upright import upright
+from .fmi_logging import MessageLog
+from .fmi_logging import callbacks as fmi_callbacks
+from .upright import upright
 
 ROOT = Path(__file__).resolve().parents[1]
 PLANT_FMU = ROOT / "dist" / "CartPole.fmu"
@@ -285,8 +285,8 @@ def run_distributed(cases: list[dict[str, float]], settings: Settings = Settings
     from distributed import progress as progress_bar
 
     # ship this module's code by value (and that of the helpers it uses): workers need not have
-    # tools/ on their path
-    for module in (__name__, "fmi_logging", "upright"):
+    # this package installed
+    for module in (__name__, f"{__package__}.fmi_logging", f"{__package__}.upright"):
         cloudpickle.register_pickle_by_value(sys.modules[module])
     own_cluster = None
     if client is None:

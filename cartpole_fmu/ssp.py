@@ -5,8 +5,8 @@ wrong raises `SspError` with a message that names the problem: a component whose
 FMU is missing from the archive, a connector or parameter that names no variable
 of its FMU, a connection between two outputs or two inputs, an input fed twice,
 a start value for a variable that cannot take one. Runners (examples/cosim.py and
-examples/cosim/) then work from the returned `SystemDescription` rather than from the XML.
-tools/ssp_writer.py writes the files (and checks each with `load_ssp`).
+examples/engines/) then work from the returned `SystemDescription` rather than from the XML.
+cartpole_fmu/ssp_writer.py writes the files (and checks each with `load_ssp`).
 """
 
 from __future__ import annotations
