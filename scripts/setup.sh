@@ -39,7 +39,8 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
 fi
 # the run-time package cartpole_fmu/ (pyproject.toml), editable: the examples and the tests import
 # this checkout's copy, edits included
-if ! .venv/bin/python -c 'import pathlib, sys, cartpole_fmu; sys.exit(pathlib.Path(cartpole_fmu.__file__).parent != pathlib.Path("cartpole_fmu").resolve())' >/dev/null 2>&1; then
+# (-I: the check must not find ./cartpole_fmu through the current directory)
+if ! .venv/bin/python -I -c 'import pathlib, sys, cartpole_fmu; sys.exit(pathlib.Path(cartpole_fmu.__file__).parent != pathlib.Path(sys.argv[1]).resolve())' cartpole_fmu >/dev/null 2>&1; then
     echo "[setup] installing cartpole_fmu/ (editable) into .venv"
     .venv/bin/python -m pip install -q --no-deps -e .
 fi
