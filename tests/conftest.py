@@ -1,4 +1,4 @@
-"""Shared fixtures: the built FMU (built once if missing), its extraction, and
+"""Shared fixtures: every FMU of the build (built once if missing), its extraction, and
 FMPy instances whose log messages are captured for assertions."""
 
 from __future__ import annotations
@@ -9,9 +9,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
-from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+from fmu_fixtures import FmuFixtures, declare
 
 ROOT = Path(__file__).resolve().parents[1]
 # CARTPOLE_DIST=dist/sanitize (or dist/tsan): the suite runs against that sanitized build,
@@ -39,37 +39,10 @@ os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
 
 
 def _ensure_built() -> None:
-    if not all(p.exists() for p in (FMU, CONTROLLER_FMU, DIST / "CartDoublePole.fmu", TEST_LIBRARY)):
+    if not all(p.exists() for p in (FMU, CONTROLLER_FMU, DIST / "CartDoublePole.fmu",
+                                     DIST / "CartDoublePoleController.fmu", TEST_LIBRARY)):
         variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
         subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
-
-
-@pytest.fixture(scope="session")
-def fmu_path() -> Path:
-    _ensure_built()
-    return FMU
-
-
-@pytest.fixture(scope="session")
-def test_library() -> Path:
-    _ensure_built()
-    return TEST_LIBRARY
-
-
-@pytest.fixture(scope="session")
-def unzipdir(fmu_path, tmp_path_factory) -> str:
-    return extract(str(fmu_path), unzipdir=str(tmp_path_factory.mktemp("CartPole")))
-
-
-@pytest.fixture(scope="session")
-def model_description(fmu_path):
-    return read_model_description(str(fmu_path))
-
-
-@pytest.fixture(scope="session")
-def vr(model_description) -> dict[str, int]:
-    """Value reference by variable name, read from the FMU's own model description."""
-    return value_references(model_description)
 
 
 class LogCapture:
@@ -153,42 +126,41 @@ class _Instances:
         free_instances(self.created)
 
 
-@pytest.fixture
-def make_instance(model_description, unzipdir):
-    """make_instance('ME' | 'CS', name=..., logger=...) -> (fmu, logger): a CartPole instance."""
-    instances = _Instances(model_description, unzipdir)
-    yield lambda kind="ME", name="instance", logger=None: instances.make(kind, name, logger)
-    instances.free_all()
+def fmi3_path(identifier: str = "CartPole") -> Path:
+    """dist/fmi3/<identifier>.fmu, built if missing."""
+    path = DIST / "fmi3" / f"{identifier}.fmu"
+    if not path.exists():
+        _ensure_built()
+    if not path.exists():  # dist/ predates the FMI 3.0 build
+        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
+    return path
 
 
-@pytest.fixture(scope="session")
-def controller_fmu_path() -> Path:
+def _built(path: Path) -> Path:
     _ensure_built()
-    return CONTROLLER_FMU
+    return path
 
 
-@pytest.fixture(scope="session")
-def controller_md(controller_fmu_path):
-    return read_model_description(str(controller_fmu_path))
-
-
-@pytest.fixture(scope="session")
-def controller_unzipdir(controller_fmu_path, tmp_path_factory) -> str:
-    return extract(str(controller_fmu_path), unzipdir=str(tmp_path_factory.mktemp("CartPoleController")))
-
-
-@pytest.fixture(scope="session")
-def cvr(controller_md) -> dict[str, int]:
-    """Value reference by variable name of the controller."""
-    return value_references(controller_md)
-
-
-@pytest.fixture
-def make_controller_instance(controller_md, controller_unzipdir):
-    """make_controller_instance(name=..., logger=...) -> (fmu, logger): a controller (Co-Simulation)."""
-    instances = _Instances(controller_md, controller_unzipdir)
-    yield lambda name="controller", logger=None: instances.make("CS", name, logger)
-    instances.free_all()
+# every FMU's fixtures (tests/fmu_fixtures.py), FMI 2.0 then FMI 3.0; the double pole's in
+# double_pole_support.py are these too
+declare(globals(), FmuFixtures(path="fmu_path", md="model_description", unzipdir="unzipdir", make="make_instance",
+                               vr="vr"), lambda: _built(FMU), fmi=2)
+declare(globals(), FmuFixtures(path="controller_fmu_path", md="controller_md", unzipdir="controller_unzipdir",
+                               make="make_controller_instance", vr="cvr"),
+        lambda: _built(CONTROLLER_FMU), fmi=2, cs_only=True, default_name="controller")
+declare(globals(), FmuFixtures(path="double_pole_path", md="double_pole_md", unzipdir="double_pole_unzipdir",
+                               make="make_double_pole", vr="dvr"), lambda: _built(DIST / "CartDoublePole.fmu"), fmi=2)
+declare(globals(), FmuFixtures(path="double_pole_controller_path", md="double_pole_controller_md",
+                               unzipdir="double_pole_controller_unzipdir", make="make_double_pole_controller",
+                               vr="dcvr"),
+        lambda: _built(DIST / "CartDoublePoleController.fmu"), fmi=2, cs_only=True, default_name="controller")
+declare(globals(), FmuFixtures(path="fmu3_path", md="md3", unzipdir="unzip3", make="make3", vr="vr3"),
+        lambda: fmi3_path("CartPole"), fmi=3)
+declare(globals(), FmuFixtures(path="controller3_path", md="controller_md3", unzipdir="controller_unzip3",
+                               make="make_controller3"),
+        lambda: fmi3_path("CartPoleController"), fmi=3, cs_only=True, default_name="controller")
+declare(globals(), FmuFixtures(path="double_pole3_path", md="double_pole_md3", unzipdir="double_pole_unzip3",
+                               make="make_double_pole3", vr="dvr3"), lambda: fmi3_path("CartDoublePole"), fmi=3)
 
 
 def central_differences(f, z, rows: int) -> np.ndarray:

@@ -1,7 +1,8 @@
-"""Fixtures and helpers for the tests of the CartDoublePole FMU (dist/CartDoublePole.fmu,
+"""Helpers for the tests of the CartDoublePole FMU (dist/CartDoublePole.fmu,
 dist/fmi3/CartDoublePole.fmu) and of its chain in the test library (tests/c/cartdoublepole_shim.c).
 
-    from double_pole_support import *   # fixtures: double_pole_path, dvr, make_double_pole, ...
+    from double_pole_support import *   # helpers; the fixtures double_pole_path, dvr, make_double_pole,
+                                        # make_double_pole3, ... are conftest.py's
 """
 
 from __future__ import annotations
@@ -10,70 +11,12 @@ import ctypes
 from pathlib import Path
 
 import numpy as np
-import pytest
-from fmpy import extract, read_model_description
 
 import double_pole_reference as ref
-from conftest import DIST, _ensure_built, _Instances, free_instances, value_references
-from fmi3_support import _make, fmi3_path
+from conftest import DIST
 
 DOUBLE_POLE_FMU = DIST / "CartDoublePole.fmu"
 N = 6   # continuous states
-
-
-@pytest.fixture(scope="session")
-def double_pole_path() -> Path:
-    _ensure_built()
-    return DOUBLE_POLE_FMU
-
-
-@pytest.fixture(scope="session")
-def double_pole_md(double_pole_path):
-    return read_model_description(str(double_pole_path))
-
-
-@pytest.fixture(scope="session")
-def double_pole_unzipdir(double_pole_path, tmp_path_factory) -> str:
-    return extract(str(double_pole_path), unzipdir=str(tmp_path_factory.mktemp("CartDoublePole")))
-
-
-@pytest.fixture(scope="session")
-def dvr(double_pole_md) -> dict[str, int]:
-    """FMI 2.0 value reference by name, from the FMU's own model description."""
-    return value_references(double_pole_md)
-
-
-@pytest.fixture
-def make_double_pole(double_pole_md, double_pole_unzipdir):
-    """make_double_pole('ME' | 'CS', name=..., logger=...) -> (fmu, logger): an FMI 2.0 instance."""
-    instances = _Instances(double_pole_md, double_pole_unzipdir)
-    yield lambda kind="ME", name="instance", logger=None: instances.make(kind, name, logger)
-    instances.free_all()
-
-
-@pytest.fixture(scope="session")
-def double_pole3_path() -> Path:
-    return fmi3_path("CartDoublePole")
-
-
-@pytest.fixture(scope="session")
-def double_pole_md3(double_pole3_path):
-    return read_model_description(str(double_pole3_path))
-
-
-@pytest.fixture(scope="session")
-def dvr3(double_pole_md3) -> dict[str, int]:
-    return value_references(double_pole_md3)
-
-
-@pytest.fixture
-def make_double_pole3(double_pole_md3, double_pole3_path, tmp_path_factory):
-    """make_double_pole3('ME' | 'CS', name=...) -> (fmu, log): an FMI 3.0 instance."""
-    unzipdir = extract(str(double_pole3_path), unzipdir=str(tmp_path_factory.mktemp("CartDoublePole3")))
-    created = []
-    yield lambda kind="ME", name="instance", log=None, event_mode=False: _make(
-        created, double_pole_md3, unzipdir, kind, name, log, event_mode)
-    free_instances(created)
 
 
 def ptr(a: np.ndarray):
@@ -141,6 +84,4 @@ class DoublePoleChain:
         return M.reshape(3, 3), b, qdd, float(e[0])
 
 
-__all__ = ["DOUBLE_POLE_FMU", "N", "double_pole_path", "double_pole_md", "double_pole_unzipdir", "dvr",
-           "make_double_pole", "double_pole3_path", "double_pole_md3", "dvr3", "make_double_pole3", "ptr",
-           "initialize_me", "me_derivatives", "DoublePoleChain"]
+__all__ = ["DOUBLE_POLE_FMU", "N", "ptr", "initialize_me", "me_derivatives", "DoublePoleChain"]

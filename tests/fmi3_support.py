@@ -1,23 +1,19 @@
 """Helpers for the FMI 3.0 tests: the FMUs of dist/fmi3/, FMPy FMU3Model/FMU3Slave instances whose
 log messages are kept, and raw calls that return the status instead of raising.
 
-Imported by tests/test_fmi3*.py (fixtures: `from fmi3_support import *`)."""
+Imported by tests/test_fmi3*.py (`from fmi3_support import *`; the fixtures md3, make3, ... are conftest.py's)."""
 
 from __future__ import annotations
 
 import os
 from ctypes import POINTER, byref, c_double, c_size_t, cast
-from pathlib import Path
 
 import numpy as np
-import pytest
-from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Byte, fmi3Float64, fmi3FMUState, fmi3LogMessageCallback
 
-from conftest import DIST, ROOT, _ensure_built, free_instances, value_references
+from conftest import fmi3_path  # noqa: F401 (part of this module's API)
 
-FMI3_DIST = DIST / "fmi3"
 FMI3_OK, FMI3_WARNING, FMI3_DISCARD, FMI3_ERROR = 0, 1, 2, 3
 STATE_NAMES = ("q1", "q2", "qd1", "qd2")
 
@@ -41,17 +37,6 @@ class Log3:
         self.messages.clear()
 
 
-def fmi3_path(identifier: str = "CartPole") -> Path:
-    path = FMI3_DIST / f"{identifier}.fmu"
-    if not path.exists():
-        _ensure_built()
-    if not path.exists():  # dist/ predates the FMI 3.0 build
-        import subprocess
-        import sys
-        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
-    return path
-
-
 def status_of(call, *args) -> int:
     """The status of an FMPy-wrapped FMI call, without raising for errors."""
     try:
@@ -59,42 +44,6 @@ def status_of(call, *args) -> int:
     except FMICallException as e:
         return e.status
     return result if isinstance(result, int) else FMI3_OK
-
-
-@pytest.fixture(scope="session")
-def fmu3_path() -> Path:
-    return fmi3_path("CartPole")
-
-
-@pytest.fixture(scope="session")
-def controller3_path() -> Path:
-    return fmi3_path("CartPoleController")
-
-
-@pytest.fixture(scope="session")
-def unzip3(fmu3_path, tmp_path_factory) -> str:
-    return extract(str(fmu3_path), unzipdir=str(tmp_path_factory.mktemp("CartPole3")))
-
-
-@pytest.fixture(scope="session")
-def controller_unzip3(controller3_path, tmp_path_factory) -> str:
-    return extract(str(controller3_path), unzipdir=str(tmp_path_factory.mktemp("CartPoleController3")))
-
-
-@pytest.fixture(scope="session")
-def md3(fmu3_path):
-    return read_model_description(str(fmu3_path))
-
-
-@pytest.fixture(scope="session")
-def controller_md3(controller3_path):
-    return read_model_description(str(controller3_path))
-
-
-@pytest.fixture(scope="session")
-def vr3(md3) -> dict[str, int]:
-    """FMI 3.0 value reference by name, from the FMU's own model description."""
-    return value_references(md3)
 
 
 def _make(created, md, unzipdir, kind, name, log, event_mode, token=None):
@@ -111,22 +60,6 @@ def _make(created, md, unzipdir, kind, name, log, event_mode, token=None):
     return fmu, log
 
 
-@pytest.fixture
-def make3(md3, unzip3):
-    """make3('ME' | 'CS', name=..., event_mode=False) -> (fmu, log): an instantiated FMPy
-    FMU3Model/FMU3Slave of dist/fmi3/CartPole.fmu; freed afterwards."""
-    created = []
-    yield lambda kind="ME", name="instance", log=None, event_mode=False: _make(
-        created, md3, unzip3, kind, name, log, event_mode)
-    free_instances(created)
-
-
-@pytest.fixture
-def make_controller3(controller_md3, controller_unzip3):
-    created = []
-    yield lambda name="controller", log=None, event_mode=False: _make(
-        created, controller_md3, controller_unzip3, "CS", name, log, event_mode)
-    free_instances(created)
 
 
 def to_continuous_time(fmu, start: dict[int, float] | None = None, tolerance=None):
@@ -199,8 +132,6 @@ def float64_array(values):
 
 
 __all__ = ["FMI3_OK", "FMI3_WARNING", "FMI3_DISCARD", "FMI3_ERROR", "STATE_NAMES", "Log3", "fmi3_path", "status_of",
-           "fmu3_path", "controller3_path", "unzip3", "controller_unzip3", "md3", "controller_md3", "vr3", "make3",
-           "make_controller3", "to_continuous_time", "to_step_mode", "ptr", "get_states", "set_states", "derivatives",
-           "serialize",
+           "to_continuous_time", "to_step_mode", "ptr", "get_states", "set_states", "derivatives", "serialize",
            "deserialize_status", "restore", "float64_array", "FMICallException", "c_size_t", "os",
            "fmi3LogMessageCallback"]

@@ -22,14 +22,13 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 
 import double_pole_reference as ref
-from conftest import DIST, SANITIZED, _Instances, value_references
+from conftest import DIST, value_references
 
 import cosim  # examples/cosim.py
 from cartpole_fmu import ssp as sspmod
 from cartpole_fmu import ssp_writer
 from cartpole_fmu.loops import DOUBLE_POLE_LOOP
 from cosim_support import every_engine
-from engines import ecos_runner, libcosim_runner  # examples/engines/
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -131,17 +130,9 @@ def random_plants(n: int, seed: int) -> list[dict]:
 
 # ---- fixtures ---------------------------------------------------------------------------------
 
-def _ensure_built() -> None:
-    """The FMUs of DIST (the SSP is packed from them by the double_ssp fixture)."""
-    if not PLANT_FMU.exists() or not CONTROLLER_FMU.exists():
-        variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
-        subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
-
-
 @pytest.fixture(scope="session")
-def double_ssp() -> Path:
+def double_ssp(double_pole_path, double_pole_controller_path) -> Path:
     """dist/CartDoublePoleLoop.ssp, packed afresh from dist/*.fmu and fmu_src/loops/CartDoublePoleLoop.ssd."""
-    _ensure_built()
     return ssp_writer.build_ssp(DOUBLE_POLE_LOOP, DIST)
 
 
@@ -157,44 +148,31 @@ def runs(double_master, double_ssp) -> dict[str, np.ndarray]:
     return every_engine(double_master, double_ssp, 10.0, STEP)
 
 
-@pytest.fixture(scope="session")
-def controller_md():
-    _ensure_built()
-    return read_model_description(str(CONTROLLER_FMU))
-
-
-@pytest.fixture(scope="session")
-def ctl_vr(controller_md) -> dict[str, int]:
-    return value_references(controller_md)
-
-
 @pytest.fixture
-def make_controller(controller_md, ctl_vr, tmp_path_factory):
+def make_controller(make_double_pole_controller, dcvr):
     """make_controller(params, initialize=True) -> (fmu, log), a CartDoublePoleController
     Co-Simulation instance, freed afterwards."""
-    instances = _Instances(controller_md, extract(str(CONTROLLER_FMU), str(tmp_path_factory.mktemp("cdpc"))))
 
     def make(params: dict | None = None, initialize: bool = True):
-        fmu, log = instances.make("CS", "controller", None)
+        fmu, log = make_double_pole_controller()
         for name, value in (params or {}).items():
-            fmu.setReal([ctl_vr[name]], [value])
+            fmu.setReal([dcvr[name]], [value])
         if initialize:
             fmu.setupExperiment(startTime=0.0)
             fmu.enterInitializationMode()
             fmu.exitInitializationMode()
         return fmu, log
 
-    yield make
-    instances.free_all()
+    return make
 
 
-def gains(fmu, ctl_vr) -> np.ndarray:
-    return np.array(fmu.getReal([ctl_vr[f"K_{n}"] for n in STATE]))
+def gains(fmu, dcvr) -> np.ndarray:
+    return np.array(fmu.getReal([dcvr[f"K_{n}"] for n in STATE]))
 
 
-def force(fmu, ctl_vr, x) -> tuple[float, float, float]:
-    fmu.setReal([ctl_vr[n] for n in STATE], [float(v) for v in x])
-    return tuple(fmu.getReal([ctl_vr["tau1"], ctl_vr["tau2"], ctl_vr["tau3"]]))
+def force(fmu, dcvr, x) -> tuple[float, float, float]:
+    fmu.setReal([dcvr[n] for n in STATE], [float(v) for v in x])
+    return tuple(fmu.getReal([dcvr["tau1"], dcvr["tau2"], dcvr["tau3"]]))
 
 
 # ---- the linearization and the gain -----------------------------------------------------------
@@ -243,32 +221,32 @@ def test_hand_linearization_is_the_plant_fmus(p, tmp_path):
 
 @pytest.mark.parametrize("p", [{**DEFAULTS, **WEIGHTS}, *random_plants(8, seed=11)],
                          ids=lambda p: "m1=%.3g,l2=%.3g,l3=%.3g" % (p["m1"], p["l2"], p["l3"]))
-def test_controller_gain_is_scipys_lqr(make_controller, ctl_vr, p):
+def test_controller_gain_is_scipys_lqr(make_controller, dcvr, p):
     """K_* of the FMU (its Riccati solver in C, on its own linearization) against scipy's
     solve_continuous_are on the hand-derived linearization, defaults and random plants and
     weights, zero point or rod masses included; and the force is -K x."""
     A, B = linearization({k: p[k] for k in PHYSICAL})
     expected = lqr_gain(A, B, {**WEIGHTS, **p})
     fmu, _ = make_controller(p)
-    K = gains(fmu, ctl_vr)
+    K = gains(fmu, dcvr)
     assert np.max(np.abs(K - expected)) <= 1e-8 * np.max(np.abs(expected)), f"FMU K = {K}, scipy K = {expected}"
     assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
     x = np.array([0.01, -0.002, 0.003, 0.02, -0.01, 0.015])
-    tau1, tau2, tau3 = force(fmu, ctl_vr, x)
+    tau1, tau2, tau3 = force(fmu, dcvr, x)
     assert tau1 == pytest.approx(float(np.clip(-K @ x, -20, 20)), rel=1e-12, abs=1e-12)
     assert tau2 == 0.0 and tau3 == 0.0
 
 
-def test_default_gain_as_python_control_designs_it(make_controller, ctl_vr):
+def test_default_gain_as_python_control_designs_it(make_controller, dcvr):
     """The default K also by python-control's lqr (another solver of the same equation)."""
     import control
     A, B = linearization(DEFAULTS)
     K_control, _, _ = control.lqr(A, B, np.diag([WEIGHTS[f"Q_{n}"] for n in STATE]), WEIGHTS["R_tau1"])
     fmu, _ = make_controller()
-    assert np.allclose(gains(fmu, ctl_vr), np.ravel(K_control), rtol=1e-8, atol=0)
+    assert np.allclose(gains(fmu, dcvr), np.ravel(K_control), rtol=1e-8, atol=0)
 
 
-def test_fmi3_controller_computes_the_same(make_controller, ctl_vr, tmp_path):
+def test_fmi3_controller_computes_the_same(make_controller, dcvr, tmp_path):
     """dist/fmi3/CartDoublePoleController.fmu: the same gain and force, bit for bit."""
     from fmpy.fmi3 import FMU3Slave
     path = DIST / "fmi3" / "CartDoublePoleController.fmu"
@@ -285,8 +263,8 @@ def test_fmi3_controller_computes_the_same(make_controller, ctl_vr, tmp_path):
         K3 = fmu3.getFloat64([vr3[f"K_{n}"] for n in STATE])
         tau3 = fmu3.getFloat64([vr3["tau1"]])[0]
         fmu2, _ = make_controller()
-        assert list(gains(fmu2, ctl_vr)) == list(K3)
-        assert force(fmu2, ctl_vr, x)[0] == tau3
+        assert list(gains(fmu2, dcvr)) == list(K3)
+        assert force(fmu2, dcvr, x)[0] == tau3
     finally:
         fmu3.terminate()
         fmu3.freeInstance()
@@ -295,32 +273,32 @@ def test_fmi3_controller_computes_the_same(make_controller, ctl_vr, tmp_path):
 # ---- the force law ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("u_max", [20.0, 3.0])
-def test_force_within_u_max_for_random_and_huge_inputs(make_controller, ctl_vr, u_max):
+def test_force_within_u_max_for_random_and_huge_inputs(make_controller, dcvr, u_max):
     fmu, _ = make_controller({"u_max": u_max})
-    K = gains(fmu, ctl_vr)
+    K = gains(fmu, dcvr)
     rng = np.random.default_rng(2)
     saturated = 0
     for _ in range(300):
         x = rng.normal(scale=[1, 2, 2, 2, 5, 5])
         x[1:3] = (x[1:3] + np.pi) % (2 * np.pi) - np.pi     # wrapped, so that -K x is the law
-        tau1, tau2, tau3 = force(fmu, ctl_vr, x)
+        tau1, tau2, tau3 = force(fmu, dcvr, x)
         assert tau1 == pytest.approx(float(np.clip(-K @ x, -u_max, u_max)), rel=1e-12, abs=1e-12)
         assert (tau2, tau3) == (0.0, 0.0)
         saturated += abs(tau1) == u_max
     assert 0 < saturated < 300
     big = 1.7976931348623157e308
     for x in [(big, 0, 0, -big, 0, 0), (0, big, -big, 0, big, -big), (-big,) * 6]:
-        tau1 = force(fmu, ctl_vr, x)[0]
+        tau1 = force(fmu, dcvr, x)[0]
         assert math.isfinite(tau1) and abs(tau1) <= u_max
 
 
-def test_angles_are_wrapped(make_controller, ctl_vr):
+def test_angles_are_wrapped(make_controller, dcvr):
     """A pole a whole turn further is the same pole: q2, q3 and q2 +- 2 pi, q3 -+ 2 pi give one force."""
     fmu, _ = make_controller()
     x = np.array([0.02, 0.03, -0.04, 0.0, 0.1, -0.1])
-    tau = force(fmu, ctl_vr, x)[0]
+    tau = force(fmu, dcvr, x)[0]
     for turn in ([0, 2 * np.pi, 0, 0, 0, 0], [0, 0, -2 * np.pi, 0, 0, 0], [0, -4 * np.pi, 2 * np.pi, 0, 0, 0]):
-        assert force(fmu, ctl_vr, x + np.array(turn))[0] == pytest.approx(tau, rel=1e-12, abs=1e-9)
+        assert force(fmu, dcvr, x + np.array(turn))[0] == pytest.approx(tau, rel=1e-12, abs=1e-9)
 
 
 # ---- refused input ----------------------------------------------------------------------------
@@ -371,13 +349,13 @@ def test_controller_names_every_bad_parameter(make_controller):
 
 @pytest.mark.parametrize("name", STATE)
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
-def test_controller_refuses_non_finite_inputs(make_controller, ctl_vr, name, value):
+def test_controller_refuses_non_finite_inputs(make_controller, dcvr, name, value):
     fmu, log = make_controller()
     with pytest.raises(FMICallException) as refused:
-        fmu.setReal([ctl_vr[name]], [value])
+        fmu.setReal([dcvr[name]], [value])
     assert refused.value.status == 3
     assert re.search(rf"\b{name} = {'nan' if math.isnan(value) else '-?inf'} refused", log.text()), log.text()
-    assert math.isfinite(force(fmu, ctl_vr, [0.0, 0.1, 0.0, 0.0, 0.0, 0.0])[0])   # and still answers
+    assert math.isfinite(force(fmu, dcvr, [0.0, 0.1, 0.0, 0.0, 0.0, 0.0])[0])   # and still answers
 
 
 # ---- the closed loop --------------------------------------------------------------------------
@@ -525,27 +503,27 @@ def test_controller_source_build_is_bit_identical(name, tmp_path):
     assert np.max(np.abs(runs[0]["tau1"])) == 20.0 and np.min(np.abs(runs[0]["tau1"])) < 20.0
 
 
-def test_controller_state_round_trip_and_reset(make_controller, ctl_vr):
+def test_controller_state_round_trip_and_reset(make_controller, dcvr):
     """No model state of its own: an FMU state (also serialized) restores the inputs and with
     them the force; fmi2Reset returns to the defaults and designs the gain again."""
     fmu, _ = make_controller({"Q_q1": 50.0})
     x = [0.05, 0.02, -0.01, 0.1, 0.0, -0.2]
-    tau = force(fmu, ctl_vr, x)[0]
-    K = gains(fmu, ctl_vr)
+    tau = force(fmu, dcvr, x)[0]
+    K = gains(fmu, dcvr)
     state = fmu.getFMUstate()
     serialized = fmu.serializeFMUstate(state)
     fmu.doStep(0.0, STEP)
-    force(fmu, ctl_vr, [0.0] * 6)
+    force(fmu, dcvr, [0.0] * 6)
     fmu.setFMUstate(state)
-    assert fmu.getReal([ctl_vr["tau1"]])[0] == tau
-    force(fmu, ctl_vr, [0.0] * 6)
+    assert fmu.getReal([dcvr["tau1"]])[0] == tau
+    force(fmu, dcvr, [0.0] * 6)
     fmu.setFMUstate(fmu.deSerializeFMUstate(serialized))
-    assert fmu.getReal([ctl_vr["tau1"]])[0] == tau
+    assert fmu.getReal([dcvr["tau1"]])[0] == tau
     fmu.freeFMUstate(state)
     fmu.reset()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
-    default = gains(fmu, ctl_vr)
+    default = gains(fmu, dcvr)
     A, B = linearization(DEFAULTS)
     assert not np.allclose(default, K) and np.allclose(default, lqr_gain(A, B, WEIGHTS), rtol=1e-8, atol=0)

@@ -29,7 +29,6 @@ from fmpy import simulate_fmu
 import closed_form as cf
 import double_pole_reference as ref
 from conftest import central_differences, mjcf_cart
-from double_pole_support import *  # noqa: F403 (fixtures: make_double_pole, dvr, make_double_pole3, dvr3, ...)
 from double_pole_support import DoublePoleChain, initialize_me, me_derivatives, ptr
 from fmi3_support import to_continuous_time, to_step_mode, set_states, serialize, restore
 from test_mechanics import assert_close, fd_scale

@@ -22,7 +22,7 @@ from fmpy.validation import validate_fmu
 import closed_form as cf
 from conftest import DIST, LogCapture, capturing_callbacks
 from fmi2_start import start_instance
-from fmi3_support import *  # noqa: F403 (fixtures and helpers)
+from fmi3_support import *  # noqa: F403 (helpers)
 from fmi3_support import (FMI3_ERROR, FMI3_OK, STATE_NAMES, Log3, derivatives, deserialize_status, get_states,
                           ptr, restore, serialize, set_states, status_of, to_continuous_time, to_step_mode)
 from test_derivatives import check_point

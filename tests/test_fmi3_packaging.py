@@ -4,13 +4,12 @@ choice of platforms, and the translation of the FMI 2.0 XML refusing what it doe
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 import pytest
 
-from conftest import ROOT
 import build  # build.py: build.MODELS, every model's XML
+from conftest import ROOT
 import fmi3_description  # tools/
 import fmi3_packaging  # tools/
 

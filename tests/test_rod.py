@@ -29,7 +29,6 @@ import pytest
 
 import closed_form as cf
 from conftest import mjcf_cart
-from fmi3_support import *  # noqa: F403 (fixtures: make3, vr3, ...)
 from fmi3_support import derivatives, set_states, to_continuous_time
 from test_derivatives import check_point, initialize_me
 from test_jacobian import Evaluator, assert_jacobian_close, complex_step_jacobian

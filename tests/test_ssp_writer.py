@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import shutil
-import sys
 import zipfile
 from pathlib import Path
 

@@ -10,7 +10,6 @@ import math
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from fmi3_support import *  # noqa: F403 (fixtures: make3, vr3)
 
 STATES = ("q1", "q2", "qd1", "qd2")
 DEFAULTS = {"q1": 0.0, "q2": 0.1, "qd1": 0.0, "qd2": 0.0}

@@ -4,13 +4,10 @@ are drawn, in which colours, how many frames and how large."""
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import ROOT
 import swingup  # examples/swingup.py
 
 
