@@ -7,7 +7,7 @@ run:
 test:
 	bash scripts/test.sh
 
-# the release suite only (no sanitizer suite, no fuzzing): about half of `make test`
+# the release suite only (no sanitizer suite, no fuzzing), on every core like `make test`
 test-quick:
 	bash scripts/test.sh --quick
 

@@ -8,6 +8,7 @@ of the same inputs write the same bytes, wherever and whenever they run.
 
 from __future__ import annotations
 
+import os
 import zipfile
 from pathlib import Path
 
@@ -17,10 +18,12 @@ MODE = 0o644
 
 def write_zip(path: Path | str, entries: list[tuple[str, bytes]]) -> Path:
     """Write (member name, bytes) entries to `path`, in that order. The archive appears whole or
-    not at all: it is written beside `path` and renamed onto it."""
+    not at all: it is written beside `path` and renamed onto it (under a name of this process's
+    own: processes that write the same archive at once, as parallel test workers do, each rename
+    a whole one)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
         for name, data in entries:
             info = zipfile.ZipInfo(name, date_time=DATE)

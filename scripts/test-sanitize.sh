@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The hardened-FMU checks (issue 7), for CI beside scripts/test.sh:
-#   1. the FMUs built with AddressSanitizer + UndefinedBehaviorSanitizer (dist/sanitize/) and the
-#      whole pytest suite run against them (FMPy loads them into python: the ASan runtime is
-#      preloaded); any sanitizer report, in pytest or in a process it starts, fails the run;
+#   1. the FMUs built with AddressSanitizer + UndefinedBehaviorSanitizer (dist/sanitize/) and every
+#      test that runs their C code (all but those marked python_only) against them (FMPy loads
+#      them into python: the ASan runtime is preloaded); any sanitizer report, in pytest or in a
+#      process it starts, fails the run;
 #   2. the libFuzzer harnesses (tests/fuzz/: FMI 2.0 and FMI 3.0 of CartPole, FMI 2.0 of
 #      CartPoleController) for FUZZ_SECONDS together (default 60; 40 %, 40 %, 20 % of it, the shares
 #      of tools/hardening.py's HARNESSES): any crash, sanitizer report, leak or timeout fails the run.
@@ -35,16 +36,14 @@ fi
 rm -f build/fuzz-probe build/fuzz-probe.c
 
 .venv/bin/python build.py --sanitize
-# the release build's own checks (its binary's dependencies, byte-identical and incremental rebuilds
-# of dist/, the cross-compiled Windows DLLs under wine) do not apply to the sanitized build
+# only the tests that run the build's C code: not those marked python_only (pyproject.toml: the
+# model descriptions, the packaging and the build's own checks, among them the byte-identical and
+# incremental rebuilds of dist/ and the binary's dependencies, which do not apply to the sanitized
+# build), nor the cross-compiled Windows DLLs under wine; on every core (pytest-xdist, a test
+# file's tests on one worker: scripts/test.sh)
 CARTPOLE_DIST=dist/sanitize .venv/bin/python tools/hardening.py run-sanitized build/sanitize/reports -- \
-    .venv/bin/python -m pytest -ra -p no:cacheprovider --ignore tests/test_windows.py \
-    --deselect tests/test_interface.py::test_binary_needs_only_libc_and_libm \
-    --deselect tests/test_interface.py::test_dist_equals_a_fresh_build \
-    --deselect tests/test_interface.py::test_build_is_idempotent \
-    --deselect tests/test_interface.py::test_unchanged_rebuild_compiles_nothing \
-    --deselect tests/test_interface.py::test_changed_source_rebuilds_only_its_binaries \
-    "$@" tests
+    .venv/bin/python -m pytest -ra -p no:cacheprovider -n "${CARTPOLE_TEST_WORKERS:-auto}" --dist loadfile \
+    -m "not python_only" --ignore tests/test_windows.py "$@" tests
 
 if [ "${FUZZ_SECONDS:-60}" -gt 0 ]; then
     # every harness, each for its share of the seconds

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# The whole test suite: set up, build, run pytest on the release build; then the same suite
-# against the AddressSanitizer + UBSan build and a 60 s fuzz run (scripts/test-sanitize.sh).
-# About 16 minutes on 2 cores.
+# The whole test suite: set up, build once, run pytest on the release build; then the tests that
+# run C code again against the AddressSanitizer + UBSan build, and a 60 s fuzz run
+# (scripts/test-sanitize.sh).
 #   bash scripts/test.sh [pytest arguments]            the whole suite (what CI runs: .ci/run)
-#   bash scripts/test.sh --quick [pytest arguments]    the release suite only (about half of it)
+#   bash scripts/test.sh --quick [pytest arguments]    the release suite only
+# Both suites run on every core (pytest-xdist; CARTPOLE_TEST_WORKERS=N for N workers), a test
+# file's tests on one worker: they share that file's fixtures (the loops' runs, test_interface's one
+# fresh build of a copy of the tree) and its order. Every worker uses the one build made here.
 # Fails when any test fails or when no test ran at all (pytest exit code 5, as every non-zero
 # exit code, stops the script: set -e). The Windows tests (tests/test_windows.py) fail here, not
 # skip, when mingw-w64 or wine is missing (CARTPOLE_REQUIRE_WINDOWS=1), and so does the
@@ -18,7 +21,7 @@ fi
 bash scripts/setup.sh
 .venv/bin/python build.py
 export CARTPOLE_REQUIRE_WINDOWS=1 CARTPOLE_REQUIRE_CHROMIUM=1
-.venv/bin/python -m pytest -ra "$@" tests
+.venv/bin/python -m pytest -ra -n "${CARTPOLE_TEST_WORKERS:-auto}" --dist loadfile "$@" tests
 if [ "$quick" -eq 1 ]; then
     echo "[test] --quick: release suite only; the sanitizer suite and the fuzzing: bash scripts/test-sanitize.sh"
     exit 0

@@ -38,11 +38,20 @@ def child_env(**extra: str) -> dict[str, str]:
 os.environ.setdefault("CARTPOLE_CROSS_CACHE", str(ROOT / "build" / "cross"))
 
 
-def _ensure_built() -> None:
-    if not all(p.exists() for p in (FMU, CONTROLLER_FMU, DIST / "CartDoublePole.fmu",
-                                     DIST / "CartDoublePoleController.fmu", TEST_LIBRARY)):
-        variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
-        subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
+def _ensure_built(*also: Path) -> None:
+    """Build when an FMU, the test library or one of `also` is missing (scripts/test.sh builds before
+    pytest). One process builds at a time: parallel workers (pytest-xdist) wait for the first one's."""
+    needed = (FMU, CONTROLLER_FMU, DIST / "CartDoublePole.fmu", DIST / "CartDoublePoleController.fmu", TEST_LIBRARY,
+              *also)
+    if all(p.exists() for p in needed):
+        return
+    import fcntl
+    (ROOT / "build").mkdir(exist_ok=True)
+    with open(ROOT / "build" / "pytest-build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not all(p.exists() for p in needed):
+            variant = ["--sanitize=" + ("thread" if DIST.name == "tsan" else "address")] if SANITIZED else []
+            subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
 
 
 class LogCapture:
@@ -129,10 +138,7 @@ class _Instances:
 def fmi3_path(identifier: str = "CartPole") -> Path:
     """dist/fmi3/<identifier>.fmu, built if missing."""
     path = DIST / "fmi3" / f"{identifier}.fmu"
-    if not path.exists():
-        _ensure_built()
-    if not path.exists():  # dist/ predates the FMI 3.0 build
-        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
+    _ensure_built(path)
     return path
 
 

@@ -12,6 +12,9 @@ import buildcache
 from buildconfig import BuildError
 from conftest import ROOT, build_module
 
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
+
 
 def run_build(**env):
     return subprocess.run([sys.executable, str(ROOT / "build.py")], capture_output=True, text=True,

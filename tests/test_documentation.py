@@ -24,6 +24,9 @@ from fmpy import read_model_description
 
 from conftest import DIST, ROOT
 
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
+
 FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu",
         "CartDoublePole.fmu", "fmi3/CartDoublePole.fmu"]
 HEADER = ["name", "causality", "variability", "unit", "start", "description"]

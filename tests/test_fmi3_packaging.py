@@ -13,6 +13,9 @@ from conftest import ROOT
 import fmi3_description  # tools/
 import fmi3_packaging  # tools/
 
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
+
 
 def test_binaries_link_cvode_where_sources_list_its_stand_in(tmp_path):
     listed = [tmp_path / "fmi2_api.c", tmp_path / "ode_explicit.c", tmp_path / "ode_cvode_unavailable.c",

@@ -21,6 +21,9 @@ from fmpy.validation import validate_fmu
 
 import provenance  # tools/provenance.py
 
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
+
 ROOT = Path(__file__).resolve().parents[1]
 
 GEN_HEADER = ROOT / "build" / "CartPole" / "gen" / "model_variables.h"
@@ -343,7 +346,9 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-# a guard against a hung build, not a speed limit: a fresh build of the four models (each with its
+# One fresh build of a copy of the tree serves every test below: compared with dist/ (built in
+# this tree, at another time), then rebuilt unchanged and changed.
+# A guard against a hung build, not a speed limit: a fresh build of the four models (each with its
 # FMI 3.0 FMU and, when mingw-w64 is there, win64 binaries) takes about 75 s on a quiet 2-core
 # machine and more than three times that on a loaded one
 BUILD_TIMEOUT_SECONDS = 900
@@ -387,15 +392,12 @@ def build_tree(tmp_path_factory) -> tuple[Path, dict[str, str], Path]:
 
 
 @pytest.fixture(scope="module")
-def two_builds(build_tree) -> tuple[dict[str, str], dict[str, str]]:
-    """sha256 of every FMU build.py writes, after a first run and a second one from scratch
-    (build/ removed, so that every binary is compiled again)."""
+def fresh_build(build_tree) -> dict[str, str]:
+    """sha256 of every FMU build.py writes in the copy, from scratch (no build/: every binary
+    compiled)."""
     tree, env, _ = build_tree
     _build(tree, env)
-    first = _fmus(tree)
-    shutil.rmtree(tree / "build")
-    _build(tree, env)
-    return first, _fmus(tree)
+    return _fmus(tree)
 
 
 def _compilations(log: Path) -> list[str]:
@@ -403,23 +405,24 @@ def _compilations(log: Path) -> list[str]:
     return [line for line in log.read_text().splitlines() if line.strip() != "--version"]
 
 
-def test_build_is_idempotent(two_builds):
-    first, second = two_builds
-    assert "CartPole.fmu" in first and "fmi3/CartPole.fmu" in first
-    assert first == second, "compiling everything again changed an FMU"
+def test_build_is_idempotent(fresh_build):
+    """Compiling everything again, elsewhere and later, writes every FMU of dist/ byte for byte."""
+    assert "CartPole.fmu" in fresh_build and "fmi3/CartPole.fmu" in fresh_build
+    assert fresh_build == _fmus(ROOT), (
+        "compiling everything again changed an FMU (or dist/ is stale: run build.py first, as scripts/test.sh does)")
 
 
-def test_unchanged_rebuild_compiles_nothing(two_builds, build_tree):
+def test_unchanged_rebuild_compiles_nothing(fresh_build, build_tree):
     """tools/buildcache.py: a second run with nothing changed runs no compiler and writes the same bytes."""
     tree, env, log = build_tree
     log.write_text("")
     out = _build(tree, env)
     assert _compilations(log) == [], "an unchanged rebuild ran a compiler"
     assert "up to date: build/CartPole/binaries/linux64/CartPole.so" in out.stdout
-    assert _fmus(tree) == two_builds[1]
+    assert _fmus(tree) == fresh_build
 
 
-def test_changed_source_rebuilds_only_its_binaries(two_builds, build_tree):
+def test_changed_source_rebuilds_only_its_binaries(fresh_build, build_tree):
     """A changed source recompiles the binaries made from it, and only those."""
     tree, env, log = build_tree
     before = _fmus(tree)
@@ -441,8 +444,8 @@ def test_changed_source_rebuilds_only_its_binaries(two_builds, build_tree):
         assert after[name] != before[name]   # its sources/control_law.c changed
 
 
-def test_dist_equals_a_fresh_build(two_builds, fmu_path):
+def test_dist_equals_a_fresh_build(fresh_build, fmu_path):
     """The build does not depend on where the tree lives, and dist/ is not stale."""
-    assert two_builds[0]["CartPole.fmu"] == _sha256(fmu_path), (
+    assert fresh_build["CartPole.fmu"] == _sha256(fmu_path), (
         "dist/CartPole.fmu differs from a fresh build of the same sources: "
         "dist/ is stale (run build.py first, as scripts/test.sh does) or the build depends on its location")

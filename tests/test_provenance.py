@@ -15,6 +15,9 @@ from fmpy import read_model_description
 from conftest import DIST, ROOT
 import provenance  # tools/provenance.py
 
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
+
 FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu"]
 
 

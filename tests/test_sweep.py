@@ -107,6 +107,7 @@ def test_table_and_plot(serial_rows, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.python_only
 def test_cases():
     grid = sweep.grid_cases({"m2": [0.2, 0.4], "l": [0.3, 0.5, 0.7]}, {"q2": 3.0})
     assert len(grid) == 6 and grid[1] == {"q2": 3.0, "m2": 0.2, "l": 0.5}

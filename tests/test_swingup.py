@@ -10,6 +10,9 @@ from PIL import Image
 
 import swingup  # examples/swingup.py
 
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
+
 
 def trajectory(q1, q2, mode, fps=20):
     n = len(q1)
