@@ -883,7 +883,7 @@ def test_an_fmu_state_in_a_state_fmi3_does_not_have_is_refused(make3, vr3, bit):
     a checksum-valid Co-Simulation state claiming FMI 2.0's stepFailed or stepCanceled was taken by
     fmi3DeserializeFMUState and fmi3SetFMUState, and left the instance in a state where no FMI 3.0
     call was allowed, fmi3FreeFMUState included."""
-    from test_fmu_state import crafted, parse_state
+    from fmu_state_support import crafted, parse_state
 
     fmu, log = make3("CS")
     to_step_mode(fmu)

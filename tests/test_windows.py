@@ -28,7 +28,7 @@ from fmpy import read_model_description
 from conftest import DIST, ROOT
 
 import cross  # tools/cross.py: the DLL checks
-from test_fmu_state import parse_state  # the documented FMU state format
+from fmu_state_support import parse_state  # the documented FMU state format
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"
