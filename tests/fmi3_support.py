@@ -6,11 +6,15 @@ Imported by tests/test_fmi3*.py (`from fmi3_support import *`; the fixtures md3,
 from __future__ import annotations
 
 import os
+import re
+import struct
 from ctypes import POINTER, byref, c_double, c_size_t, cast
+from pathlib import Path
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Model, FMU3Slave, fmi3Byte, fmi3Float64, fmi3FMUState, fmi3LogMessageCallback
+from fmpy.fmi3 import (FMU3Model, FMU3Slave, fmi3Byte, fmi3Float64, fmi3FMUState, fmi3LogMessageCallback,
+                       fmi3ValueReference)
 
 from conftest import fmi3_path  # noqa: F401 (part of this module's API)
 
@@ -131,7 +135,37 @@ def float64_array(values):
     return (fmi3Float64 * len(values))(*values)
 
 
+FMI3_HEADER = Path(__import__("fmpy").__file__).parent / "c-code" / "fmi3Functions.h"
+
+
+def header_functions(header: Path, api: str) -> set[str]:
+    """The functions a header declares through its name macros (#define fmi3X fmi3FullName(fmi3X))."""
+    return set(re.findall(rf"#define\s+({api}\w+)\s+{api}FullName\(", header.read_text()))
+
+
+def vrs(*values):
+    return (fmi3ValueReference * len(values))(*values)
+
+
+def f64(*values):
+    return (fmi3Float64 * max(len(values), 1))(*values)
+
+
+def lifecycle(fmu) -> int:
+    """The life-cycle state recorded in a snapshot (fmu_state.h's layout)."""
+    data = serialize(fmu)
+    p = 16
+    for _ in range(2):  # model identifier, token
+        (n,) = struct.unpack_from("<H", data, p)
+        p += 2 + n
+    return struct.unpack_from("<I", data, p + 4)[0]
+
+
+LIFECYCLE = {"instantiated": 1 << 0, "initializationMode": 1 << 1, "eventMode": 1 << 2,
+             "continuousTimeMode": 1 << 3, "stepMode": 1 << 4, "terminated": 1 << 7, "error": 1 << 8}
+
+
 __all__ = ["FMI3_OK", "FMI3_WARNING", "FMI3_DISCARD", "FMI3_ERROR", "STATE_NAMES", "Log3", "fmi3_path", "status_of",
            "to_continuous_time", "to_step_mode", "ptr", "get_states", "set_states", "derivatives", "serialize",
            "deserialize_status", "restore", "float64_array", "FMICallException", "c_size_t", "os",
-           "fmi3LogMessageCallback"]
+           "fmi3LogMessageCallback", "FMI3_HEADER", "header_functions", "vrs", "f64", "lifecycle", "LIFECYCLE"]
