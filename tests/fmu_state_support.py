@@ -409,7 +409,8 @@ def controller_at(fmu, cvr, mode: int, q2_now: float = 0.5):
     return t
 
 
-def run_child(module: str, function: str, config: dict, tmp_path: Path, timeout: float = 60) -> subprocess.CompletedProcess:
+def run_child(module: str, function: str, config: dict, tmp_path: Path,
+              timeout: float = 60) -> subprocess.CompletedProcess:
     """Call module.function(path of `config` as JSON) in a new Python process (the tests' import path)."""
     path = tmp_path / f"{function}.json"
     path.write_text(json.dumps(config))
