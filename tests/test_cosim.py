@@ -19,7 +19,7 @@ from cartpole_fmu import ssp as sspmod
 from cartpole_fmu import ssp_writer
 from cartpole_fmu.loops import CARTPOLE_LOOP
 from conftest import child_env
-from cosim_support import every_engine
+from cosim_support import declare_loop
 from engines import ecos_runner, libcosim_runner, omsimulator_runner  # examples/engines/
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,25 +32,11 @@ PLANT_PARAMETERS = ("m2", "l", "fp", "fa")
 
 # ---- fixtures ---------------------------------------------------------------------------
 
-@pytest.fixture(scope="session")
-def ssp_path(fmu_path, controller_fmu_path) -> Path:
-    """dist/CartPoleLoop.ssp, built afresh from dist/*.fmu and fmu_src/loops/CartPoleLoop.ssd."""
-    return ssp_writer.build_ssp(CARTPOLE_LOOP, ROOT / "dist")
-
-
-@pytest.fixture(scope="session")
-def master(ssp_path):
-    """One FMPy master for the whole session: every run resets the same two instances."""
-    with cosim.FmpyMaster(ssp_path) as m:
-        yield m
-
-
-@pytest.fixture(scope="session")
-def default_runs(master, ssp_path) -> dict[str, np.ndarray]:
-    """From rest hanging straight down, default parameters, 10 ms steps, 12 s."""
-    return every_engine(master, ssp_path, 12.0, STEP)
-
-
+# dist/CartPoleLoop.ssp (packed afresh from dist/*.fmu and fmu_src/loops/CartPoleLoop.ssd), one FMPy
+# master for the session, and the runs from rest hanging straight down, default parameters, 10 ms
+# steps, 12 s, on every engine
+declare_loop(globals(), CARTPOLE_LOOP, ROOT / "dist", ("fmu_path", "controller_fmu_path"),
+             ssp="ssp_path", master="master", runs="default_runs", stop_time=12.0, step=STEP)
 
 
 def assert_swings_up_and_holds(r: np.ndarray, catch_by: float, cart_limit: float, u_max: float, what: str):

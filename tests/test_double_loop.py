@@ -26,9 +26,8 @@ from conftest import DIST, value_references
 
 import cosim  # examples/cosim.py
 from cartpole_fmu import ssp as sspmod
-from cartpole_fmu import ssp_writer
 from cartpole_fmu.loops import DOUBLE_POLE_LOOP
-from cosim_support import every_engine
+from cosim_support import declare_loop
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -130,22 +129,10 @@ def random_plants(n: int, seed: int) -> list[dict]:
 
 # ---- fixtures ---------------------------------------------------------------------------------
 
-@pytest.fixture(scope="session")
-def double_ssp(double_pole_path, double_pole_controller_path) -> Path:
-    """dist/CartDoublePoleLoop.ssp, packed afresh from dist/*.fmu and fmu_src/loops/CartDoublePoleLoop.ssd."""
-    return ssp_writer.build_ssp(DOUBLE_POLE_LOOP, DIST)
-
-
-@pytest.fixture(scope="session")
-def double_master(double_ssp):
-    with cosim.FmpyMaster(double_ssp) as m:
-        yield m
-
-
-@pytest.fixture(scope="session")
-def runs(double_master, double_ssp) -> dict[str, np.ndarray]:
-    """The SSP's loop, 10 s of 10 ms steps, on every engine."""
-    return every_engine(double_master, double_ssp, 10.0, STEP)
+# dist/CartDoublePoleLoop.ssp (packed afresh from dist/*.fmu and fmu_src/loops/CartDoublePoleLoop.ssd),
+# one FMPy master for the session, and the SSP's loop, 10 s of 10 ms steps, on every engine
+declare_loop(globals(), DOUBLE_POLE_LOOP, DIST, ("double_pole_path", "double_pole_controller_path"),
+             ssp="double_ssp", master="double_master", runs="runs", stop_time=10.0, step=STEP)
 
 
 @pytest.fixture
