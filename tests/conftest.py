@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 
 from fmu_fixtures import FmuFixtures, declare
@@ -145,6 +146,12 @@ def fmi3_path(identifier: str = "CartPole") -> Path:
 def _built(path: Path) -> Path:
     _ensure_built()
     return path
+
+
+@pytest.fixture(scope="session")
+def test_library() -> Path:
+    """build/test/libmechanics.so: the mechanics and the plants' chains behind a C shim (tests/c/)."""
+    return _built(TEST_LIBRARY)
 
 
 # every FMU's fixtures (tests/fmu_fixtures.py), FMI 2.0 then FMI 3.0; the double pole's in
