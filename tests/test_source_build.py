@@ -57,7 +57,7 @@ def _rebuild(fmu: Path, work: Path) -> Path:
     build.mkdir()
     # -Werror with FMPy's all_warnings (-Wall -Wextra -Wpedantic): the sources build clean as C99
     build_platform_binary(unzipdir, build_dir=build, all_warnings=True, cmake_options={"CMAKE_C_FLAGS": "-Werror"})
-    from archive import folder_entries, write_zip  # cartpole_fmu/archive.py: the build's one zip writer
+    from cartpole_fmu.archive import folder_entries, write_zip  # the build's one zip writer
     return write_zip(work / fmu.name, folder_entries(unzipdir))
 
 
