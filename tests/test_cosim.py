@@ -253,6 +253,7 @@ def test_ecos_refuses_parameter_sets_of_different_names(ssp_path, tmp_path):
 
 # ---- OMSimulator --------------------------------------------------------------------------------
 
+@pytest.mark.python_only
 def test_ssp_carries_omsimulators_annotation(ssp_path, tmp_path):
     """What OMSimulator's SSD importer requires of the system (without it: '[NewSystem]
     internal error' / 'Unable to add System'), in its own namespace and prefixes (it
@@ -450,11 +451,13 @@ def test_missing_fmu_is_refused_clearly(ssp_path, tmp_path):
         libcosim_runner.load_execution(bad, STEP)
 
 
+@pytest.mark.python_only
 def test_build_ssp_without_fmus_names_them(tmp_path):
     with pytest.raises(sspmod.SspError, match=r"CartPole\.fmu.*not found"):
         ssp_writer.build_ssp(CARTPOLE_LOOP, tmp_path)
 
 
+@pytest.mark.python_only
 def test_build_ssp_is_reproducible(ssp_path, tmp_path):
     import shutil
     import zipfile
@@ -470,6 +473,7 @@ def test_build_ssp_is_reproducible(ssp_path, tmp_path):
         assert z.read("SystemStructure.ssd") == CARTPOLE_LOOP.ssd.read_bytes()
 
 
+@pytest.mark.python_only
 def test_ssp_describes_the_loop(ssp_path):
     d = sspmod.load_ssp(ssp_path)
     try:
