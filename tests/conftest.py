@@ -154,8 +154,7 @@ def test_library() -> Path:
     return _built(TEST_LIBRARY)
 
 
-# every FMU's fixtures (tests/fmu_fixtures.py), FMI 2.0 then FMI 3.0; the double pole's in
-# double_pole_support.py are these too
+# every FMU's fixtures (tests/fmu_fixtures.py) under the names the tests use, FMI 2.0 then FMI 3.0
 declare(globals(), FmuFixtures(path="fmu_path", md="model_description", unzipdir="unzipdir", make="make_instance",
                                vr="vr"), lambda: _built(FMU), fmi=2)
 declare(globals(), FmuFixtures(path="controller_fmu_path", md="controller_md", unzipdir="controller_unzipdir",
