@@ -6,7 +6,10 @@
 #   bash scripts/test.sh --quick [pytest arguments]    the release suite only
 # Both suites run on every core (pytest-xdist; CARTPOLE_TEST_WORKERS=N for N workers), a test
 # file's tests on one worker: they share that file's fixtures (the loops' runs, test_interface's one
-# fresh build of a copy of the tree) and its order. Every worker uses the one build made here.
+# fresh build of a copy of the tree) and its order; the files with builds of their own start first
+# (tests/conftest.py, SLOW_FIRST). Every worker uses the one build made here. The release suite took
+# 22 minutes on 2 cores of a machine shared with other builds (load average 3 to 9): minutes of it
+# are builds inside tests (the fresh copy, the source builds, ThreadSanitizer, the fuzzers).
 # Fails when any test fails or when no test ran at all (pytest exit code 5, as every non-zero
 # exit code, stops the script: set -e). The Windows tests (tests/test_windows.py) fail here, not
 # skip, when mingw-w64 or wine is missing (CARTPOLE_REQUIRE_WINDOWS=1), and so does the

@@ -55,6 +55,16 @@ def _ensure_built(*also: Path) -> None:
             subprocess.run([sys.executable, str(ROOT / "build.py"), *variant], check=True)
 
 
+# the files with builds of their own (minutes each: a fresh copy of the tree, the FMUs from their
+# sources, the ThreadSanitizer build and the fuzzers, a variant of the XML) run first, so that on
+# parallel workers (scripts/test.sh) none of them is left to run alone at the end
+SLOW_FIRST = ("test_interface.py", "test_source_build.py", "test_hardening.py", "test_state_machine.py")
+
+
+def pytest_collection_modifyitems(items) -> None:
+    items.sort(key=lambda item: item.path.name not in SLOW_FIRST)   # stable: each file's order is kept
+
+
 class LogCapture:
     """A logger for FMU2Model/FMU2Slave(fmiCallLogger=...) that keeps the messages."""
 
