@@ -28,12 +28,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import cosim  # noqa: E402  (examples/cosim.py, beside this script)
+from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
+from cartpole_fmu.loops import DOUBLE_POLE_LOOP  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-import cosim  # noqa: E402  (examples/cosim.py)
-from cart_drawing import Stage, font, frame_indices, save_figure, save_gif  # noqa: E402  (examples/cart_drawing.py)
-from loops import DOUBLE_POLE_LOOP  # noqa: E402  (tools/loops.py, on the path cosim.py set)
 
 DEFAULT_SSP = ROOT / "dist" / "CartDoublePoleLoop.ssp"
 SETTLE_ANGLE = DOUBLE_POLE_LOOP.catch.angle_limit   # rad: both angles within this count as settled

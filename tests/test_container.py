@@ -35,13 +35,12 @@ from fmpy import read_model_description, simulate_fmu
 from conftest import DIST, ROOT, SANITIZED
 import outside_tools
 
-sys.path.insert(0, str(ROOT / "examples"))
-import container_fmu  # noqa: E402  tools/container_fmu.py
-import cosim  # noqa: E402  examples/cosim.py
-import ssp_writer  # noqa: E402  tools/ssp_writer.py
-from buildconfig import BuildError  # noqa: E402
-from fmi_logging import callbacks  # noqa: E402  tools/fmi_logging.py
-from loops import CARTPOLE_LOOP, LOOPS  # noqa: E402  tools/loops.py
+import container_fmu  # tools/container_fmu.py
+import cosim  # examples/cosim.py
+from buildconfig import BuildError
+from cartpole_fmu import ssp_writer
+from cartpole_fmu.fmi_logging import callbacks
+from cartpole_fmu.loops import CARTPOLE_LOOP, LOOPS
 
 # the container wraps the release FMUs, whose C the sanitized suite already runs on its own
 pytestmark = pytest.mark.skipif(SANITIZED, reason="the container FMUs are release products: tested in the plain suite")

@@ -22,9 +22,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tools"))
-import bench  # noqa: E402  tools/bench.py
-import variable_tables  # noqa: E402  tools/variable_tables.py
+import bench  # tools/bench.py
+import variable_tables  # tools/variable_tables.py
 
 README = ROOT / "README.md"
 DOCS = ROOT / "docs"
@@ -104,7 +103,6 @@ def test_variable_tables_list_every_variable():
     """Independently of the generator's formatting: every ScalarVariable name of every model
     appears as a row of its model's section."""
     import xml.etree.ElementTree as ET
-    sys.path.insert(0, str(ROOT))
     import build
 
     page = variable_tables.PAGE.read_text()

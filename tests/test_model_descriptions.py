@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import re
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -22,10 +21,9 @@ import pytest
 
 from conftest import DIST, ROOT, build_module
 
-sys.path.insert(0, str(ROOT / "tools"))
-import codegen  # noqa: E402
-import fmu_build  # noqa: E402
-from buildconfig import BuildError  # noqa: E402
+import codegen  # tools/
+import fmu_build  # tools/
+from buildconfig import BuildError  # tools/
 
 MODELS = build_module().MODELS
 

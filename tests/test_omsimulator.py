@@ -21,9 +21,8 @@ import numpy as np
 import pytest
 
 import outside_tools as tools
-import cosim_support  # noqa: F401  (examples/, examples/cosim/ and tools/ on the path)
-import cosim  # noqa: E402  examples/cosim.py
-from ssp import load_ssp  # noqa: E402  tools/ssp.py
+import cosim  # examples/cosim.py
+from cartpole_fmu.ssp import load_ssp
 
 LOOP_RTOL = 1e-12           # the plants' default rtol
 

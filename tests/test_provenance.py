@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from datetime import datetime, timezone
@@ -14,9 +13,10 @@ import pytest
 from fmpy import read_model_description
 
 from conftest import DIST, ROOT
+import provenance  # tools/provenance.py
 
-sys.path.insert(0, str(ROOT / "tools"))
-import provenance  # noqa: E402
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
 
 FMUS = ["CartPole.fmu", "CartPoleController.fmu", "fmi3/CartPole.fmu", "fmi3/CartPoleController.fmu"]
 

@@ -7,14 +7,13 @@ from __future__ import annotations
 
 import csv
 import math
-import sys
 from pathlib import Path
 
 import pytest
 
+import sweep  # examples/sweep.py
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "examples"))
-import sweep  # noqa: E402
 
 # short runs: the default swing-up is caught at about 3.7 s
 SETTINGS = sweep.Settings(loop="closed", stop_time=5.0, step=0.01)
@@ -108,6 +107,7 @@ def test_table_and_plot(serial_rows, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.python_only
 def test_cases():
     grid = sweep.grid_cases({"m2": [0.2, 0.4], "l": [0.3, 0.5, 0.7]}, {"q2": 3.0})
     assert len(grid) == 6 and grid[1] == {"q2": 3.0, "m2": 0.2, "l": 0.5}

@@ -4,16 +4,14 @@ are drawn, in which colours, how many frames and how large."""
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import ROOT
+import swingup  # examples/swingup.py
 
-sys.path.insert(0, str(ROOT / "examples"))
-import swingup  # noqa: E402
+# runs none of the build's C code: the sanitizer suite leaves it out (pyproject.toml's markers)
+pytestmark = pytest.mark.python_only
 
 
 def trajectory(q1, q2, mode, fps=20):

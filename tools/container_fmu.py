@@ -55,9 +55,9 @@ from xml.etree import ElementTree
 from zipfile import ZipFile
 
 import provenance
-from archive import read_entries, write_zip
+from cartpole_fmu.archive import read_entries, write_zip
 from buildconfig import BuildError
-from ssp import NS, SystemDescription, load_ssp
+from cartpole_fmu.ssp import NS, SystemDescription, load_ssp
 
 TOOLBOX = "fmu_manipulation_toolbox"
 # the build-time message of the toolbox about any closed loop: each FMU of a loop is initialized
@@ -287,8 +287,8 @@ def reproducible(fmu: Path, out: Path, details: Details) -> Path:
 def _key(ssp: Path) -> str:
     """What a container is made from: the SSP, the toolbox's version, the date it is stamped with
     and the code that makes it (this file and the modules it packs and reads the SSP with)."""
-    import archive
-    import ssp as ssp_module
+    from cartpole_fmu import archive
+    from cartpole_fmu import ssp as ssp_module
 
     digest = hashlib.sha256()
     for part in (ssp.read_bytes(), toolbox_version().encode(), provenance.generation_date().encode(),

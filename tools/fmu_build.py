@@ -1,9 +1,9 @@
 """The FMI 2.0 Linux build of one model, and the test library: generate the C tables from the
 model's XML (tools/codegen.py), compile the model's sources (ModelBuild.sources) into
-binaries/linux64/<id>.so (tools/portability.py: with CVODE in place of its stand-in), check the
+binaries/linux64/<id>.so (tools/fmi3_packaging.py: with CVODE in place of its stand-in), check the
 binary (tools/toolchain.py), and package dist/<id>.fmu: the XML with the sources listed and its
 generation date stamped (tools/provenance.py), the binaries, sources/, documentation/
-(tools/docgen.py), written by the one zip writer (tools/archive.py)."""
+(tools/docgen.py), written by the one zip writer (cartpole_fmu/archive.py)."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ from pathlib import Path
 
 import codegen
 import docgen
-import portability
+import fmi3_packaging
 import provenance
 import toolchain
-from archive import write_zip
+from cartpole_fmu.archive import write_zip
 from buildconfig import BuildConfig, BuildError, ModelBuild
 
 
@@ -51,7 +51,7 @@ def compile_model(config: BuildConfig, model: ModelBuild) -> tuple[codegen.Model
     config.say(f"{model.identifier}: generated {config.shown(gen_dir)}/model_variables.[ch] from {model.xml.name}")
     sources = model.sources(gen_dir)
     binary = work / "binaries" / "linux64" / f"{model.identifier}.so"
-    if portability.compile_binary(config, model, sources, gen_dir, portability.LINUX64, binary):
+    if fmi3_packaging.compile_binary(config, model, sources, gen_dir, fmi3_packaging.LINUX64, binary):
         config.say(f"{model.identifier}: compiled {len(sources)} sources into {config.shown(binary)}")
     toolchain.check_binary(config, binary)
     return parsed, binary, sources, gen_dir
@@ -69,7 +69,7 @@ def write_fmu(config: BuildConfig, model: ModelBuild, parsed: codegen.Model, bin
         (f"binaries/linux64/{model.identifier}.so", binary.read_bytes()),
         *extra,  # binaries of other platforms
     ]
-    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *portability.headers_of(model, gen_dir)]]
+    entries += [(f"sources/{p.name}", p.read_bytes()) for p in [*sources, *fmi3_packaging.headers_of(model, gen_dir)]]
     entries.append(("documentation/index.html", docgen.render(model.doc_template, parsed, model.xml).encode()))
     if model.needs_cvode:
         entries += [(f"documentation/licenses/{name}", text) for name, text in docgen.sundials_license()]

@@ -34,11 +34,12 @@ from pathlib import Path
 
 import codegen
 import fmi3_description
+import fmi3_packaging
 import fmu_build
-import portability
-import ssp_writer
 import toolchain
 from buildconfig import BuildConfig, BuildError
+
+from cartpole_fmu import ssp_writer
 
 ROOT = Path(__file__).resolve().parents[1]
 DRIVER_SOURCE = ROOT / "tests" / "c" / "fmu_driver.c"   # main; its groups and what they share beside it
@@ -163,7 +164,7 @@ def build_variant(config: BuildConfig, kind: str) -> Path:
         parsed, binary, sources, gen_dir = fmu_build.compile_model(variant, model)
         fmu_build.write_fmu(variant, model, parsed, binary, sources, gen_dir)
         # the FMI 3.0 FMU (linux64) into dist/<variant>/fmi3/
-        portability.write_fmi3(variant, model, parsed, gen_dir, [portability.LINUX64])
+        fmi3_packaging.write_fmi3(variant, model, parsed, gen_dir, [fmi3_packaging.LINUX64])
     for loop in variant.loops:
         variant.say(f"closed loop: packaged {variant.shown(ssp_writer.build_ssp(loop, dist))}")
     fmu_build.build_test_library(variant)
@@ -235,7 +236,7 @@ def _harness_sources(config: BuildConfig, harness: Harness, integrator: str) -> 
     codegen.generate(model.xml, gen_dir)
     includes, link = [], ["-lm"]
     if harness.api == "fmi3":
-        model = portability.fmi3_model(config, model)
+        model = fmi3_packaging.fmi3_model(config, model)
         includes = _fmi3_defines(model)
         link.insert(0, "-Wl,--wrap=calloc")  # fuzz_fmi3.c's failing calloc: FMI 3.0 has no allocator callbacks
     sources = model.sources(gen_dir)
@@ -244,7 +245,7 @@ def _harness_sources(config: BuildConfig, harness: Harness, integrator: str) -> 
     if integrator == "portable" or not model.needs_cvode:
         return sources, includes, link
     # what the shipped binary compiles: CVODE in place of the stand-in of a source build
-    sources = portability.binary_sources(sources, model.needs_cvode)
+    sources = fmi3_packaging.binary_sources(sources, model.needs_cvode)
     sundials_include, archives = toolchain.sundials()
     if sundials_include != Path("/usr/include"):
         includes.append(f"-I{sundials_include}")

@@ -34,7 +34,7 @@ import cross
 import docgen
 import fmi3_description
 import toolchain
-from archive import write_zip
+from cartpole_fmu.archive import write_zip
 from buildconfig import CVODE_INTEGRATOR, CVODE_STAND_IN, BuildConfig, ModelBuild
 # mingw-w64's C99 stdio (%zu and friends on msvcrt), linked statically from libmingwex
 WIN_CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1"]

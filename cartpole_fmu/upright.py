@@ -1,6 +1,6 @@
-"""When a closed loop counts as caught upright: one named criterion per loop (tools/loops.py
+"""When a closed loop counts as caught upright: one named criterion per loop (cartpole_fmu/loops.py
 gives each loop its own), which every runner (examples/cosim.py, examples/swingup.py,
-examples/double.py), the sweep (tools/sweep_core.py) and the tests use. Every function takes
+examples/double.py), the sweep (cartpole_fmu/sweep_core.py) and the tests use. Every function takes
 floats or numpy arrays alike."""
 
 from __future__ import annotations
