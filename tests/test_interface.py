@@ -344,8 +344,8 @@ def _sha256(path: Path) -> str:
 
 
 # a guard against a hung build, not a speed limit: a fresh build of the four models (each with its
-# FMI 3.0 FMU and, when mingw-w64 is there, win64 binaries) takes about 75 s on a quiet 2-core
-# machine and more than three times that on a loaded one
+# FMI 3.0 FMU and, when the cross compilers are there, win64 and aarch64-linux binaries) takes about
+# 75 s on a quiet 2-core machine and more than three times that on a loaded one
 BUILD_TIMEOUT_SECONDS = 900
 
 
@@ -364,7 +364,7 @@ def _fmus(tree: Path) -> dict[str, str]:
 @pytest.fixture(scope="module")
 def build_tree(tmp_path_factory) -> tuple[Path, dict[str, str], Path]:
     """A copy of the project (dist/, which the other tests use, is never rewritten mid-run), the
-    environment to build it in, whose C compilers (cc, and mingw-w64's when installed) write
+    environment to build it in, whose C compilers (cc, and the cross compilers when installed) write
     every command line they run to a log, and that log."""
     base = tmp_path_factory.mktemp("rebuild")
     tree = base / "project"
@@ -374,7 +374,7 @@ def build_tree(tmp_path_factory) -> tuple[Path, dict[str, str], Path]:
     log.write_text("")
     wrappers = base / "bin"
     wrappers.mkdir()
-    for name in ("cc", "x86_64-w64-mingw32-gcc"):
+    for name in ("cc", "x86_64-w64-mingw32-gcc", "aarch64-linux-gnu-gcc"):
         real = shutil.which(name)
         if real:
             wrapper = wrappers / name
@@ -433,6 +433,8 @@ def test_changed_source_rebuilds_only_its_binaries(two_builds, build_tree):
     if shutil.which("x86_64-w64-mingw32-gcc"):
         expected += ["build/CartPoleController/binaries/win64/CartPoleController.dll",
                      "build/fmi3/CartPoleController/binaries/x86_64-windows/CartPoleController.dll"]
+    if shutil.which("aarch64-linux-gnu-gcc"):   # FMI 3.0 only
+        expected += ["build/fmi3/CartPoleController/binaries/aarch64-linux/CartPoleController.so"]
     assert outputs == sorted(expected)
     after = _fmus(tree)
     for name in ("CartPole.fmu", "fmi3/CartPole.fmu"):

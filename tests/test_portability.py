@@ -37,20 +37,38 @@ def test_xml_lists_the_explicit_integrator_and_the_cvode_stand_in():
         assert text.count('<File name="ode_explicit.c"/>') >= 1 and "ode_cvode.c" not in text
 
 
-@pytest.mark.parametrize("choice, have_cross, expected", [
-    ("auto", True, ["linux64", "win64"]), ("auto", False, ["linux64"]), ("linux64", True, ["linux64"]),
-    ("win64", True, ["linux64", "win64"]),
+@pytest.mark.parametrize("choice, installed, expected", [
+    ("auto", {"win64", "aarch64-linux"}, ["linux64", "win64", "aarch64-linux"]),
+    ("auto", {"win64"}, ["linux64", "win64"]), ("auto", {"aarch64-linux"}, ["linux64", "aarch64-linux"]),
+    ("auto", set(), ["linux64"]), ("linux64", {"win64", "aarch64-linux"}, ["linux64"]),
+    ("win64", {"win64", "aarch64-linux"}, ["linux64", "win64"]),
+    ("aarch64-linux", {"win64", "aarch64-linux"}, ["linux64", "aarch64-linux"]),
+    ("all", {"win64", "aarch64-linux"}, ["linux64", "win64", "aarch64-linux"]),
 ])
-def test_platform_choice(choice, have_cross, expected, monkeypatch):
-    gcc = "/usr/bin/x86_64-w64-mingw32-gcc" if have_cross else None
-    monkeypatch.setattr(portability.cross, "compiler", lambda: gcc)
+def test_platform_choice(choice, installed, expected, monkeypatch):
+    def compiler(target=portability.cross.WIN64):
+        return f"/usr/bin/{target.prefix}gcc" if target.name in installed else None
+    monkeypatch.setattr(portability.cross, "compiler", compiler)
     assert [p.name for p in portability.platforms(argparse.Namespace(platform=choice))] == expected
 
 
-def test_win64_without_the_cross_compiler_is_an_error(monkeypatch):
-    monkeypatch.setattr(portability.cross, "compiler", lambda: None)
-    with pytest.raises(portability.PortabilityError, match="scripts/setup-cross.sh"):
-        portability.platforms(argparse.Namespace(platform="win64"))
+@pytest.mark.parametrize("choice, installed, package", [
+    ("win64", {"aarch64-linux"}, "gcc-mingw-w64-x86-64"), ("aarch64-linux", {"win64"}, "gcc-aarch64-linux-gnu"),
+    ("all", {"win64"}, "gcc-aarch64-linux-gnu"), ("all", {"aarch64-linux"}, "gcc-mingw-w64-x86-64"),
+])
+def test_a_cross_platform_without_its_compiler_is_an_error(choice, installed, package, monkeypatch):
+    monkeypatch.setattr(portability.cross, "compiler",
+                        lambda target=portability.cross.WIN64: "/usr/bin/gcc" if target.name in installed else None)
+    with pytest.raises(portability.PortabilityError, match=f"scripts/setup-cross.sh.*{package}"):
+        portability.platforms(argparse.Namespace(platform=choice))
+
+
+def test_fmi2_names_no_aarch64_platform():
+    """FMI 2.0's platform folders are linux32/64, win32/64, darwin32/64: the aarch64 binaries are
+    FMI 3.0's only (binaries/aarch64-linux, the FMI 3.0 standard's <arch>-<sys> name)."""
+    fmi2 = [p.name for p in (portability.LINUX64, *portability.CROSS_PLATFORMS) if p.in_fmi2]
+    assert fmi2 == ["linux64", "win64"]
+    assert portability.AARCH64_LINUX.fmi3_folder == "aarch64-linux" and not portability.AARCH64_LINUX.in_fmi2
 
 
 def test_fmi3_sources_exchange_only_the_api():

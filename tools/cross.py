@@ -1,7 +1,9 @@
-"""The Windows (x86_64) cross toolchain: mingw-w64 and a static CVODE cross-built from the
-SUNDIALS sources of Debian's source package.
+"""The cross toolchains and a static CVODE cross-built for each from the SUNDIALS sources of
+Debian's source package: mingw-w64 for Windows (x86_64), gcc-aarch64-linux-gnu for Linux on
+aarch64 (ARM64).
 
-    python tools/cross.py          build (or reuse) build/cross/sundials-win64 and print its paths
+    python tools/cross.py                  build (or reuse) build/cross/sundials-win64, print its paths
+    python tools/cross.py aarch64-linux    the same for build/cross/sundials-aarch64-linux
 
 Everything lands in build/cross/ (or $CARTPOLE_CROSS_CACHE) and is made once:
 
@@ -9,11 +11,16 @@ Everything lands in build/cross/ (or $CARTPOLE_CROSS_CACHE) and is made once:
   configuration (a deb-src entry for Debian bookworm, its own lists folder), so the system's
   apt setup is left alone. It gives the same SUNDIALS release as the host's libsundials-dev
   (6.4.1), whose headers and licence the Linux binaries use.
-- ``build/cross/sundials-win64/``: CVODE, the serial N_Vector and the dense matrix and linear
-  solver, built with cmake for ``CMAKE_SYSTEM_NAME=Windows`` by x86_64-w64-mingw32-gcc as static
-  libraries (nothing else of SUNDIALS is configured), installed with their headers.
+- ``build/cross/sundials-<target>/``: CVODE, the serial N_Vector and the dense matrix and linear
+  solver, built with cmake for the target (``CMAKE_SYSTEM_NAME=Windows`` by x86_64-w64-mingw32-gcc,
+  ``Linux`` by aarch64-linux-gnu-gcc, position-independent since it goes into a shared object) as
+  static libraries (nothing else of SUNDIALS is configured), installed with their headers.
 
-scripts/setup-cross.sh installs the toolchain (gcc-mingw-w64-x86-64, cmake, dpkg-dev, wine).
+The checks of a cross-built binary are here too: a DLL's export and import tables (objdump), an
+aarch64 shared object's ELF header, dynamic symbols and needed libraries (readelf).
+
+scripts/setup-cross.sh installs the toolchains (gcc-mingw-w64-x86-64, gcc-aarch64-linux-gnu,
+cmake, dpkg-dev, wine, qemu-user).
 """
 
 from __future__ import annotations
@@ -24,12 +31,12 @@ import subprocess
 import sys
 import tarfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 # the cache: build/cross, or $CARTPOLE_CROSS_CACHE (so that a copy of the tree can share it)
 CROSS = Path(os.environ.get("CARTPOLE_CROSS_CACHE") or ROOT / "build" / "cross")
-PREFIX = "x86_64-w64-mingw32-"
 SUNDIALS_VERSION = "6.4.1"
 SUNDIALS_LIBS = ["sundials_cvode", "sundials_nvecserial", "sundials_sunmatrixdense", "sundials_sunlinsoldense"]
 APT_SOURCES = """Types: deb-src
@@ -38,9 +45,9 @@ Suites: bookworm
 Components: main
 Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
 """
-# cmake's cross toolchain description: Windows on x86_64, mingw-w64's compiler and sysroot
-TOOLCHAIN = """set(CMAKE_SYSTEM_NAME Windows)
-set(CMAKE_SYSTEM_PROCESSOR x86_64)
+# cmake's cross toolchain description: the target's system and processor, its compiler and sysroot
+TOOLCHAIN = """set(CMAKE_SYSTEM_NAME {system})
+set(CMAKE_SYSTEM_PROCESSOR {processor})
 set(CMAKE_C_COMPILER {gcc})
 set(CMAKE_FIND_ROOT_PATH {sysroot})
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
@@ -51,6 +58,36 @@ set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)
 ALLOWED_DLL_IMPORTS = ("kernel32.dll", "msvcrt.dll", "api-ms-win-crt-")
 
 
+
+
+@dataclass(frozen=True)
+class Target:
+    """A platform reached by a cross compiler."""
+    name: str          # the cache folder's suffix (sundials-<name>)
+    prefix: str        # of the GNU tools: <prefix>gcc, <prefix>objdump, ...
+    system: str        # CMAKE_SYSTEM_NAME
+    processor: str     # CMAKE_SYSTEM_PROCESSOR
+    package: str       # the Debian package of the compiler
+    pic: bool          # position-independent archives (linked into an ELF shared object)
+    cflags: str = ""   # CMAKE_C_FLAGS of the CVODE build
+
+
+WIN64 = Target("win64", "x86_64-w64-mingw32-", "Windows", "x86_64", "gcc-mingw-w64-x86-64", pic=False)
+# SUNDIALS compiles as gnu99, where gcc fuses a*b+c into one fused multiply-add wherever aarch64 has
+# one (x86_64's baseline has none): kept apart, CVODE rounds as on x86_64, as the FMU's own code
+# (-std=c99) does
+AARCH64_LINUX = Target("aarch64-linux", "aarch64-linux-gnu-", "Linux", "aarch64", "gcc-aarch64-linux-gnu", pic=True,
+                       cflags="-ffp-contract=off")
+PREFIX = WIN64.prefix
+# what an aarch64 FMU binary may need at run time: glibc's C and maths libraries (the dynamic
+# loader, ld-linux-aarch64.so.1, is named by no shared object)
+AARCH64_RUNTIME_LIBS = frozenset({"libc.so.6", "libm.so.6"})
+# qemu-aarch64 (Debian: qemu-user) runs aarch64 programs on another machine, with the cross
+# toolchain's aarch64 glibc (libc6-arm64-cross) as their root for the loader and libraries
+QEMU_AARCH64 = "qemu-aarch64"
+AARCH64_SYSROOT = Path("/usr/aarch64-linux-gnu")
+
+
 class CrossError(RuntimeError):
     pass
 
@@ -59,9 +96,10 @@ def say(message: str) -> None:
     print(f"[cross] {message}", flush=True)
 
 
-def compiler() -> str | None:
-    """x86_64-w64-mingw32-gcc when installed (Debian: gcc-mingw-w64-x86-64), else None."""
-    return shutil.which(PREFIX + "gcc")
+def compiler(target: Target = WIN64) -> str | None:
+    """The target's gcc when installed (x86_64-w64-mingw32-gcc, Debian: gcc-mingw-w64-x86-64;
+    aarch64-linux-gnu-gcc, Debian: gcc-aarch64-linux-gnu), else None."""
+    return shutil.which(target.prefix + "gcc")
 
 
 def _run(cmd: list[str], cwd: Path, log: Path) -> None:
@@ -108,29 +146,40 @@ def sundials_source(cache: Path = CROSS) -> Path:
 
 def sundials_win64(cache: Path = CROSS) -> tuple[Path, list[Path]]:
     """Include directory and static archives of CVODE for win64, cross-built the first time."""
-    install = cache / "sundials-win64"
+    return sundials_static(WIN64, cache)
+
+
+def sundials_aarch64_linux(cache: Path = CROSS) -> tuple[Path, list[Path]]:
+    """Include directory and static archives of CVODE for aarch64-linux, cross-built the first time."""
+    return sundials_static(AARCH64_LINUX, cache)
+
+
+def sundials_static(target: Target, cache: Path = CROSS) -> tuple[Path, list[Path]]:
+    """Include directory and static archives of CVODE for the target, cross-built the first time."""
+    install = cache / f"sundials-{target.name}"
     archives = [install / "lib" / f"lib{lib}.a" for lib in SUNDIALS_LIBS]
     if all(a.exists() for a in archives) and (install / "include" / "cvode" / "cvode.h").exists():
         return install / "include", archives
-    gcc = compiler()
+    gcc = compiler(target)
     if gcc is None:
-        raise CrossError("x86_64-w64-mingw32-gcc not found: run scripts/setup-cross.sh "
-                         "(apt-get install gcc-mingw-w64-x86-64)")
+        raise CrossError(f"{target.prefix}gcc not found: run scripts/setup-cross.sh "
+                         f"(apt-get install {target.package})")
     # the system's cmake, or the one pip installs into the virtual environment (requirements.txt)
     cmake = shutil.which("cmake") or shutil.which("cmake", path=str(Path(sys.executable).parent))
     if cmake is None:
         raise CrossError("cmake not found: run scripts/setup-cross.sh (apt-get install cmake)")
     tree = sundials_source(cache)
-    work = cache / "sundials-win64-build"
+    work = cache / f"sundials-{target.name}-build"
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
-    log = cache / "sundials-win64.log"
+    log = cache / f"sundials-{target.name}.log"
     log.write_text("")
     started = time.monotonic()
-    say(f"cross-building CVODE {SUNDIALS_VERSION} for win64 (static, mingw-w64)")
+    say(f"cross-building CVODE {SUNDIALS_VERSION} for {target.name} (static, {target.prefix}gcc)")
     off = ["ARKODE", "CVODES", "IDA", "IDAS", "KINSOL", "CPODES"]
-    toolchain = work / "mingw-w64.cmake"
-    toolchain.write_text(TOOLCHAIN.format(gcc=gcc, sysroot=Path(gcc).resolve().parent.parent / PREFIX[:-1]))
+    toolchain = work / f"{target.name}.cmake"
+    toolchain.write_text(TOOLCHAIN.format(system=target.system, processor=target.processor, gcc=gcc,
+                                          sysroot=Path(gcc).resolve().parent.parent / target.prefix[:-1]))
     _run([cmake, "-S", str(tree), "-B", str(work), "-G", "Unix Makefiles", f"-DCMAKE_TOOLCHAIN_FILE={toolchain}",
           "-DCMAKE_BUILD_TYPE=Release", f"-DCMAKE_INSTALL_PREFIX={install}",
           "-DBUILD_SHARED_LIBS=OFF", "-DBUILD_STATIC_LIBS=ON", "-DBUILD_CVODE=ON",
@@ -138,7 +187,9 @@ def sundials_win64(cache: Path = CROSS) -> tuple[Path, list[Path]]:
           "-DEXAMPLES_ENABLE_C=OFF", "-DEXAMPLES_ENABLE_CXX=OFF", "-DEXAMPLES_INSTALL=OFF",
           "-DBUILD_FORTRAN_MODULE_INTERFACE=OFF", "-DBUILD_BENCHMARKS=OFF", "-DENABLE_MPI=OFF",
           "-DENABLE_OPENMP=OFF", "-DENABLE_PTHREAD=OFF", "-DSUNDIALS_INDEX_SIZE=64",
-          "-DSUNDIALS_PRECISION=double"], work, log)
+          "-DSUNDIALS_PRECISION=double", *(["-DCMAKE_POSITION_INDEPENDENT_CODE=ON"] if target.pic else []),
+          *([f"-DCMAKE_C_FLAGS={target.cflags}"] if target.cflags else [])],
+         work, log)
     jobs = str(os.cpu_count() or 2)
     for lib in SUNDIALS_LIBS:
         _run([cmake, "--build", str(work), "-j", jobs, "--target", f"{lib}_static"], work, log)
@@ -146,8 +197,8 @@ def sundials_win64(cache: Path = CROSS) -> tuple[Path, list[Path]]:
     missing = [a.name for a in archives if not a.exists()]
     if missing:
         raise CrossError(f"the SUNDIALS cross build did not produce {missing} (see {log})")
-    (cache / "sundials-win64.seconds").write_text(f"{time.monotonic() - started:.1f}\n")
-    say(f"CVODE for win64 ready in {time.monotonic() - started:.0f} s: {install}")
+    (cache / f"sundials-{target.name}.seconds").write_text(f"{time.monotonic() - started:.1f}\n")
+    say(f"CVODE for {target.name} ready in {time.monotonic() - started:.0f} s: {install}")
     return install / "include", archives
 
 
@@ -204,9 +255,59 @@ def check_dll(dll: Path, api: str) -> None:
     say(f"  {dll.name}: exports {len(dll_exports(dll))} {api} functions, imports {', '.join(imports)}")
 
 
+def _readelf(binary: Path, *options: str) -> str:
+    """readelf's report (binutils' readelf reads the ELF files of every machine)."""
+    return subprocess.run(["readelf", *options, str(binary)], capture_output=True, text=True, check=True).stdout
+
+
+def elf_machine(binary: Path) -> str:
+    """The ELF header's class, type and machine, e.g. "ELF64 DYN AArch64"."""
+    header = dict(line.strip().split(":", 1) for line in _readelf(binary, "-h").splitlines()[1:] if ":" in line)
+    return " ".join([header["Class"].strip(), header["Type"].split()[0], header["Machine"].strip()])
+
+
+def elf_exports(binary: Path) -> list[str]:
+    """The functions and objects that binary exports: its defined global dynamic symbols."""
+    names = set()
+    for line in _readelf(binary, "--dyn-syms", "-W").splitlines():
+        fields = line.split()
+        # Num: Value Size Type Bind Vis Ndx Name
+        if len(fields) >= 8 and fields[0].endswith(":") and fields[4] in ("GLOBAL", "WEAK") and fields[6] != "UND":
+            names.add(fields[7].split("@")[0])
+    return sorted(names)
+
+
+def elf_needed(binary: Path) -> list[str]:
+    """The shared libraries that binary needs at run time (its DT_NEEDED entries)."""
+    return sorted(line.split("[", 1)[1].split("]", 1)[0] for line in _readelf(binary, "-d").splitlines()
+                  if "(NEEDED)" in line)
+
+
+def check_aarch64_so(binary: Path, api: str) -> None:
+    """An aarch64 ELF shared object, only `api`... functions exported, nothing needed but glibc's
+    libc and libm."""
+    machine = elf_machine(binary)
+    if machine != "ELF64 DYN AArch64":
+        raise CrossError(f"{binary.name} is {machine}, not an aarch64 shared object")
+    exported = elf_exports(binary)
+    foreign = [s for s in exported if not s.startswith(api)]
+    if foreign or not exported:
+        raise CrossError(f"{binary.name} exports symbols other than the FMI API: {foreign[:10]}")
+    needed = elf_needed(binary)
+    bad = [lib for lib in needed if lib not in AARCH64_RUNTIME_LIBS]
+    if bad:
+        raise CrossError(f"{binary.name} needs {bad} at run time (only {', '.join(sorted(AARCH64_RUNTIME_LIBS))})")
+    say(f"  {binary.name}: {machine}, exports {len(exported)} {api} functions, needs {', '.join(needed)}")
+
+
+TARGETS = {t.name: t for t in (WIN64, AARCH64_LINUX)}
+
 if __name__ == "__main__":
     try:
-        include, libs = sundials_win64()
+        chosen = sys.argv[1] if len(sys.argv) > 1 else WIN64.name
+        if chosen not in TARGETS:
+            raise CrossError(f"unknown target {chosen} (one of {', '.join(TARGETS)})")
+        include, libs = sundials_static(TARGETS[chosen])
     except CrossError as e:
         print(f"[cross] error: {e}", file=sys.stderr)
         sys.exit(1)

@@ -1,17 +1,25 @@
-"""Any FMI tool, any platform: the FMI 3.0 FMUs and the Windows binaries beside build.py's
-FMI 2.0 Linux build, one hook per model.
+"""Any FMI tool, any platform: the FMI 3.0 FMUs and the Windows and aarch64 binaries beside
+build.py's FMI 2.0 Linux build, one hook per model.
 
-    python build.py                    linux64, and win64 when x86_64-w64-mingw32-gcc is installed
-    python build.py --platform win64   linux64 and win64 (an error when the cross toolchain is missing)
-    python build.py --platform linux64 linux64 only
+    python build.py                            linux64, and each cross platform whose compiler is installed
+                                               (win64: x86_64-w64-mingw32-gcc, aarch64-linux: aarch64-linux-gnu-gcc)
+    python build.py --platform win64           linux64 and win64 (an error when the cross toolchain is missing)
+    python build.py --platform aarch64-linux   linux64 and aarch64-linux (likewise)
+    python build.py --platform all             linux64, win64 and aarch64-linux (likewise)
+    python build.py --platform linux64         linux64 only
 
 For every model of the build (``BuildConfig.models``, tools/buildconfig.py) this adds
 
-- to ``dist/<id>.fmu`` (FMI 2.0): ``binaries/win64/<id>.dll`` (with win64);
+- to ``dist/<id>.fmu`` (FMI 2.0): ``binaries/win64/<id>.dll`` (with win64); FMI 2.0 names no
+  platform for Linux on aarch64, so its FMUs carry none;
 - ``dist/fmi3/<id>.fmu`` (FMI 3.0): ``modelDescription.xml`` generated from the FMI 2.0 one
   (tools/fmi3_description.py), ``binaries/x86_64-linux/<id>.so``, ``binaries/x86_64-windows/<id>.dll``
-  (with win64), ``sources/`` with ``buildDescription.xml``, ``documentation/``. The same sources as
-  FMI 2.0, with fmu_src/fmi3/fmi3_api.c in place of fmu_src/fmi2/fmi2_api.c.
+  (with win64), ``binaries/aarch64-linux/<id>.so`` (with aarch64-linux), ``sources/`` with
+  ``buildDescription.xml``, ``documentation/``. The same sources as FMI 2.0, with
+  fmu_src/fmi3/fmi3_api.c in place of fmu_src/fmi2/fmi2_api.c.
+
+The cross compilers and CVODE cross-built for each are in tools/cross.py; docs/platforms.md says
+which FMU carries which platform and how each is tested.
 
 The integrators, one rule: the model descriptions list what a source build compiles. That is
 ``ode_explicit.c`` (Dormand-Prince 5(4), the default Co-Simulation integrator, no dependency)
@@ -46,13 +54,17 @@ WIN_CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-
 
 @dataclass(frozen=True)
 class Platform:
-    name: str          # as given to --platform, and FMI 2.0's binaries folder
+    name: str          # as given to --platform, and FMI 2.0's binaries folder (when in_fmi2)
     fmi3_folder: str   # FMI 3.0's binaries folder
     suffix: str
+    in_fmi2: bool = True   # FMI 2.0 has a name for it (linux64, win64) and its FMUs carry it
+    target: cross.Target | None = None   # the cross compiler that builds it (None: config.cc)
 
 
 LINUX64 = Platform("linux64", "x86_64-linux", ".so")
-WIN64 = Platform("win64", "x86_64-windows", ".dll")
+WIN64 = Platform("win64", "x86_64-windows", ".dll", target=cross.WIN64)
+AARCH64_LINUX = Platform("aarch64-linux", "aarch64-linux", ".so", in_fmi2=False, target=cross.AARCH64_LINUX)
+CROSS_PLATFORMS = (WIN64, AARCH64_LINUX)
 
 
 class PortabilityError(RuntimeError):
@@ -60,21 +72,24 @@ class PortabilityError(RuntimeError):
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--platform", choices=["auto", "linux64", "win64"], default="auto",
-                        help="linux64: Linux binaries only; win64: Linux and Windows (cross-compiled with "
-                             "mingw-w64, scripts/setup-cross.sh installs it); auto (default): win64 too when "
-                             "the cross compiler is installed")
+    parser.add_argument("--platform", choices=["auto", "linux64", "win64", "aarch64-linux", "all"], default="auto",
+                        help="linux64: Linux (x86_64) binaries only; win64: and Windows (cross-compiled with "
+                             "mingw-w64); aarch64-linux: and Linux on aarch64 (FMI 3.0 only, cross-compiled with "
+                             "gcc-aarch64-linux-gnu); all: all three; scripts/setup-cross.sh installs the cross "
+                             "compilers; auto (default): linux64 and each cross platform whose compiler is installed")
 
 
 def platforms(args) -> list[Platform]:
-    if args.platform == "win64":
-        if cross.compiler() is None:
-            raise PortabilityError("--platform win64: x86_64-w64-mingw32-gcc not found; run "
-                                   "scripts/setup-cross.sh (Debian: apt-get install gcc-mingw-w64-x86-64)")
-        return [LINUX64, WIN64]
-    if args.platform == "auto" and cross.compiler() is not None:
-        return [LINUX64, WIN64]
-    return [LINUX64]
+    if args.platform == "linux64":
+        return [LINUX64]
+    if args.platform == "auto":
+        return [LINUX64, *(p for p in CROSS_PLATFORMS if cross.compiler(p.target) is not None)]
+    wanted = [p for p in CROSS_PLATFORMS if args.platform in ("all", p.name)]
+    for p in wanted:
+        if cross.compiler(p.target) is None:
+            raise PortabilityError(f"--platform {args.platform}: {p.target.prefix}gcc not found; run "
+                                   f"scripts/setup-cross.sh (Debian: apt-get install {p.target.package})")
+    return [LINUX64, *wanted]
 
 
 def binary_sources(sources: list[Path], needs_cvode: bool) -> list[Path]:
@@ -112,8 +127,9 @@ def headers_of(model: ModelBuild, gen_dir: Path) -> list[Path]:
 def compile_binary(config: BuildConfig, model: ModelBuild, sources: list[Path], gen_dir: Path,
                    platform: Platform, out: Path) -> bool:
     """One shared library of the model for the platform, from the given (listed) sources, with
-    config's compiler and flags (linux64) or mingw-w64 (win64). True when it was compiled, False
-    when the one there was up to date (tools/buildcache.py)."""
+    config's compiler and flags (linux64), aarch64-linux-gnu-gcc and the same flags (aarch64-linux)
+    or mingw-w64 (win64). True when it was compiled, False when the one there was up to date
+    (tools/buildcache.py)."""
     out.parent.mkdir(parents=True, exist_ok=True)
     compiled = binary_sources(sources, model.needs_cvode)
     includes = [f"-I{d}" for d in [gen_dir, *model.source_dirs, config.fmi_include]]
@@ -126,9 +142,18 @@ def compile_binary(config: BuildConfig, model: ModelBuild, sources: list[Path], 
             link = ["-Wl,--exclude-libs,ALL", *archives, "-lm"]
         return config.run([config.cc, *config.cflags, "-shared", "-Wl,--no-undefined", *includes,
                            *map(str, compiled), "-o", str(out), *link])
-    gcc = cross.compiler()
+    gcc = cross.compiler(platform.target)
     if gcc is None:
-        raise PortabilityError("x86_64-w64-mingw32-gcc not found: run scripts/setup-cross.sh")
+        raise PortabilityError(f"{platform.target.prefix}gcc not found: run scripts/setup-cross.sh")
+    if platform is AARCH64_LINUX:
+        # as linux64: glibc and GNU ld, static CVODE with its symbols kept private
+        link = ["-lm"]
+        if model.needs_cvode:
+            sundials_include, archives = cross.sundials_aarch64_linux()
+            includes.append(f"-I{sundials_include}")
+            link = ["-Wl,--exclude-libs,ALL", *map(str, archives), "-lm"]
+        return config.run([gcc, *config.cflags, "-shared", "-Wl,--no-undefined", *includes, *map(str, compiled),
+                           "-o", str(out), *link])
     # no PE timestamp, a fixed image base, no symbols: builds stay byte-identical wherever the tree is
     link = ["-static-libgcc", "-Wl,--no-insert-timestamp,--disable-auto-image-base", "-s"]
     if model.needs_cvode:
@@ -161,6 +186,8 @@ def fmi3_documentation(model, parsed) -> str:
 def _check(config: BuildConfig, binary: Path, platform: Platform, api: str) -> None:
     if platform is LINUX64:
         toolchain.check_binary(config, binary, api=api)
+    elif platform is AARCH64_LINUX:
+        cross.check_aarch64_so(binary, api)
     else:
         cross.check_dll(binary, api)
 
@@ -171,8 +198,8 @@ def build_model(config: BuildConfig, model: ModelBuild, parsed, sources: list[Pa
     whole FMI 3.0 FMU of the model (written to dist/fmi3/)."""
     extra = []
     for platform in targets:
-        if platform is LINUX64:
-            continue  # fmu_build.compile_model made it
+        if platform is LINUX64 or not platform.in_fmi2:
+            continue  # fmu_build.compile_model made linux64; FMI 2.0 has no name for the others
         dll = config.build_dir / model.identifier / "binaries" / platform.name / f"{model.identifier}{platform.suffix}"
         compile_binary(config, model, sources, gen_dir, platform, dll)
         _check(config, dll, platform, "fmi2")

@@ -1,0 +1,201 @@
+"""Linux on aarch64 (FMI 3.0 ``aarch64-linux``): the shared objects that build.py cross-compiles with
+gcc-aarch64-linux-gnu (CVODE included, cross-built from Debian's SUNDIALS sources, tools/cross.py)
+are in every model's FMI 3.0 FMU, are aarch64 ELF shared objects, export exactly the FMI 3.0 API that
+the x86_64 binary exports, and need nothing but glibc's libc and libm. FMI 2.0 names no platform for
+them, so the FMI 2.0 FMUs carry none.
+
+They compute what the x86_64 Linux binaries compute: tests/c/win_driver.c, cross-compiled for
+aarch64 and run under qemu-aarch64 (user-mode emulation, with the cross toolchain's arm64 glibc as
+its root), runs Model Exchange (RK4 over the FMU's derivatives), a 10 s Co-Simulation swing (CVODE
+inside the FMU), an FMU state round trip and directional and adjoint derivatives against each
+aarch64 binary, and natively against the x86_64-linux one; the outputs agree to 1e-11, as the
+Windows DLLs do (tests/test_windows.py, whose cases and argument lists these runs share). An FMU
+state serialized on one machine restores on the other and continues as it would have where it was
+saved.
+
+Needs aarch64-linux-gnu-gcc and qemu-aarch64 (scripts/setup-cross.sh installs them). Without them
+the tests are skipped, except where CI=true or CARTPOLE_REQUIRE_AARCH64=1 (scripts/test.sh sets it),
+where they fail."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import shutil
+import struct
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+
+from conftest import DIST, ROOT
+
+sys.path.insert(0, str(ROOT / "tools"))
+import cross  # noqa: E402  (tools/cross.py: the cross compiler, readelf's views of a binary)
+from test_fmu_state import parse_state  # noqa: E402  (the documented FMU state format)
+from test_windows import CASES, PLANT_STATES, _arguments, _parse  # noqa: E402  (win_driver.c's cases)
+
+sys.path.insert(0, str(ROOT))
+import build  # noqa: E402  (build.MODELS: every model of the build)
+
+FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
+DRIVER = ROOT / "tests" / "c" / "win_driver.c"
+GCC = cross.AARCH64_LINUX.prefix + "gcc"
+FOLDER = "aarch64-linux"
+MODELS = [model.identifier for model in build.MODELS]
+RUN_CASES = [identifier for version, identifier in CASES if version == "fmi3"]
+TOLERANCE = 1e-11   # as the Windows DLLs (tests/test_windows.py)
+EM_AARCH64 = 183    # the ELF machine number of AArch64 (the ELF for the Arm 64-bit Architecture ABI)
+
+
+def required() -> bool:
+    """A missing toolchain fails instead of skipping: in CI, and in scripts/test.sh."""
+    return os.environ.get("CI") == "true" or os.environ.get("CARTPOLE_REQUIRE_AARCH64") == "1"
+
+
+def _require(found: bool, message: str) -> None:
+    if not found:
+        if required():
+            pytest.fail(message)
+        pytest.skip(message)
+
+
+def _fmu(identifier: str) -> Path:
+    return DIST / "fmi3" / f"{identifier}.fmu"
+
+
+@pytest.fixture(scope="module")
+def toolchain():
+    _require(shutil.which(GCC) is not None, f"{GCC} not found: run scripts/setup-cross.sh")
+    _require(shutil.which(cross.QEMU_AARCH64) is not None, f"{cross.QEMU_AARCH64} not found: run scripts/setup-cross.sh")
+    _require((cross.AARCH64_SYSROOT / "lib" / "libc.so.6").exists(),
+             f"no arm64 glibc in {cross.AARCH64_SYSROOT}: run scripts/setup-cross.sh (libc6-dev-arm64-cross)")
+    if not all(_fmu(identifier).exists() for identifier in MODELS):
+        subprocess.run([sys.executable, str(ROOT / "build.py")], check=True)
+    for identifier in MODELS:
+        with zipfile.ZipFile(_fmu(identifier)) as z:
+            if not any(n.startswith(f"binaries/{FOLDER}/") for n in z.namelist()):
+                pytest.fail(f"{_fmu(identifier)} has no {FOLDER} binary: dist/ was built without the aarch64 "
+                            "cross compiler (run python build.py --platform all)")
+
+
+@pytest.fixture(scope="module")
+def extracted(toolchain, tmp_path_factory) -> dict[str, Path]:
+    out = {}
+    for identifier in MODELS:
+        target = tmp_path_factory.mktemp(f"fmi3-{identifier}")
+        with zipfile.ZipFile(_fmu(identifier)) as z:
+            z.extractall(target)
+        out[identifier] = target
+    return out
+
+
+@pytest.fixture(scope="module")
+def drivers(toolchain, tmp_path_factory) -> tuple[Path, Path]:
+    """win_driver.c compiled for this machine and cross-compiled for aarch64."""
+    out = tmp_path_factory.mktemp("driver")
+    flags = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{FMI_HEADERS}"]
+    native, emulated = out / "win_driver", out / "win_driver.aarch64"
+    subprocess.run(["cc", *flags, str(DRIVER), "-o", str(native), "-ldl"], check=True)
+    subprocess.run([GCC, *flags, str(DRIVER), "-o", str(emulated), "-ldl"], check=True)
+    return native, emulated
+
+
+def _elf_header(path: Path) -> tuple[bytes, int, int]:
+    """(e_ident's class and data bytes, e_type, e_machine), read from the file's first bytes."""
+    head = path.read_bytes()[:20]
+    assert head[:4] == b"\x7fELF", path
+    e_type, e_machine = struct.unpack_from("<HH", head, 16)
+    return head[4:6], e_type, e_machine
+
+
+@pytest.mark.parametrize("identifier", MODELS)
+def test_every_fmi3_fmu_carries_a_self_contained_aarch64_binary(identifier, extracted):
+    root = extracted[identifier]
+    so = root / "binaries" / FOLDER / f"{identifier}.so"
+    assert so.exists(), f"{_fmu(identifier)} has no {FOLDER} binary"
+    # ELFCLASS64, little-endian; ET_DYN (a shared object); AArch64
+    assert _elf_header(so) == (b"\x02\x01", 3, EM_AARCH64)
+    exported = cross.elf_exports(so)
+    assert len(exported) == 75 and all(s.startswith("fmi3") for s in exported), exported
+    # the same API as the x86_64 binary of the same FMU, function for function
+    x86 = root / "binaries" / "x86_64-linux" / f"{identifier}.so"
+    assert _elf_header(x86)[2] == 62   # EM_X86_64: readelf reads both machines' files
+    assert exported == cross.elf_exports(x86)
+    needed = cross.elf_needed(so)
+    assert "libc.so.6" in needed and set(needed) <= {"libc.so.6", "libm.so.6"}, needed
+
+
+@pytest.mark.parametrize("identifier", MODELS)
+def test_fmi2_fmus_carry_no_aarch64_binary(identifier, toolchain):
+    """FMI 2.0 names linux64, win64, darwin64 and their 32-bit kin: no folder an importer would look in."""
+    with zipfile.ZipFile(DIST / f"{identifier}.fmu") as z:
+        folders = {n.split("/")[1] for n in z.namelist() if n.startswith("binaries/") and n.count("/") >= 2}
+    assert "linux64" in folders and folders <= {"linux64", "win64"}, folders
+
+
+@pytest.mark.parametrize("identifier", RUN_CASES)
+def test_aarch64_binary_under_qemu_matches_linux(identifier, extracted, drivers, tmp_path):
+    native, emulated = drivers
+    root = extracted[identifier]
+    md = read_model_description(str(_fmu(identifier)))
+    arguments = _arguments("fmi3", identifier, md)
+    x86 = root / "binaries" / "x86_64-linux" / f"{identifier}.so"
+    so = root / "binaries" / FOLDER / f"{identifier}.so"
+    plant = identifier in PLANT_STATES   # with FMU states (the controllers run without)
+    x86_state, arm_state = tmp_path / "x86_64.state", tmp_path / "aarch64.state"
+
+    def run(command: list[str], library: Path, *files: Path | str, timeout: int) -> dict[str, list]:
+        done = subprocess.run([*command, *[str(library) if a == "LIBRARY" else a for a in arguments],
+                               *map(str, files)], capture_output=True, text=True, timeout=timeout)
+        assert done.returncode == 0, done.stdout + done.stderr
+        return _parse(done.stdout)
+
+    def on_x86(*files: Path | str) -> dict[str, list]:
+        return run([str(native)], x86, *files, timeout=120)
+
+    # x86_64 saves its state; aarch64 saves its own and restores x86_64's; x86_64 restores aarch64's
+    a = on_x86(*([x86_state] if plant else []))
+    b = run([cross.QEMU_AARCH64, "-L", str(cross.AARCH64_SYSROOT), str(emulated)], so,
+            *([arm_state, x86_state] if plant else []), timeout=900)
+    assert a.keys() | ({"restored_final 10"} if plant else set()) == b.keys() and len(a) > 10
+    assert a["failures"] == b["failures"] == ["0"]
+    assert any(key.startswith(("cs 10", "controller 10")) for key in a), sorted(a)   # the 10 s run is there
+    worst = 0.0
+
+    def compare(key: str, x: list, y: list) -> None:
+        nonlocal worst
+        assert len(x) == len(y) > 0, key
+        for u, v in zip(map(float, x), map(float, y)):
+            worst = max(worst, abs(u - v) / max(1.0, abs(u)))
+
+    if plant:
+        assert a["state_round_trip"] == b["state_round_trip"] == ["identical"]
+        assert x86_state.read_bytes().hex() == a["state_hex"][0]
+        assert arm_state.read_bytes().hex() == b["state_hex"][0]
+        saved = {"x86_64": parse_state(x86_state.read_bytes()), "aarch64": parse_state(arm_state.read_bytes())}
+        # as between Linux and Windows (tests/test_windows.py): the step-size heuristics cancel most
+        # digits, so a last-bit difference of libm shows there first; everything else is equal
+        heuristics = ("integrator_step", "integrator_error", "stiff_hits", "nonstiff_hits")
+        fields = [f.name for f in dataclasses.fields(saved["x86_64"]) if f.name not in ("reals", "crc", *heuristics)]
+        for field in fields:
+            assert getattr(saved["x86_64"], field) == getattr(saved["aarch64"], field), field
+        for field in heuristics[:2]:
+            u, v = getattr(saved["x86_64"], field), getattr(saved["aarch64"], field)
+            assert u > 0 and abs(u - v) <= 1e-3 * u, (field, u, v)
+        compare("state reals", saved["x86_64"].reals, saved["aarch64"].reals)
+        # aarch64, restored from x86_64's bytes, goes on to 10 s as x86_64 did from its own, and back
+        compare("restored_final (aarch64 from x86_64's state)", a["cs 10"], b["restored_final 10"])
+        c = on_x86("-", arm_state)
+        compare("restored_final (x86_64 from aarch64's state)", b["cs 10"], c["restored_final 10"])
+    for key, values in a.items():
+        if key.startswith(("state_", "failures")):
+            continue
+        if key.startswith("controller"):
+            assert values[-1] == b[key][-1], key  # the mode, an integer
+        compare(key, values, b[key])
+    print(f"aarch64 vs x86_64, {identifier}: largest difference {worst:.3g}")
+    assert worst <= TOLERANCE, f"largest difference {worst:.3g} ({identifier})"
