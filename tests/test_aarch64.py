@@ -4,14 +4,18 @@ are in every model's FMI 3.0 FMU, are aarch64 ELF shared objects, export exactly
 the x86_64 binary exports, and need nothing but glibc's libc and libm. FMI 2.0 names no platform for
 them, so the FMI 2.0 FMUs carry none.
 
-They compute what the x86_64 Linux binaries compute: tests/c/win_driver.c, cross-compiled for
-aarch64 and run under qemu-aarch64 (user-mode emulation, with the cross toolchain's arm64 glibc as
-its root), runs Model Exchange (RK4 over the FMU's derivatives), a 10 s Co-Simulation swing (CVODE
-inside the FMU), an FMU state round trip and directional and adjoint derivatives against each
-aarch64 binary, and natively against the x86_64-linux one; the outputs agree to 1e-11, as the
-Windows DLLs do (tests/test_windows.py, whose cases and argument lists these runs share). An FMU
-state serialized on one machine restores on the other and continues as it would have where it was
-saved.
+They compute what the x86_64 Linux binaries compute. Two C programs, cross-compiled for aarch64
+and run under qemu-aarch64 (user-mode emulation, with the cross toolchain's arm64 glibc as its
+root), and compiled natively against the x86_64-linux binary of the same FMU:
+
+- tests/c/win_driver.c runs Model Exchange (RK4 over the FMU's derivatives), 10 s of
+  Co-Simulation, an FMU state round trip and directional and adjoint derivatives (the cases and
+  argument lists of tests/test_windows.py); an FMU state serialized on one machine restores on the
+  other and continues as it would have where it was saved;
+- tests/c/cs_swing.c swings each plant for 10 s in Co-Simulation from its default start, with the
+  default integrator and with CVODE (the SUNDIALS cross-built into the aarch64 binary).
+
+The outputs agree to 1e-11, as the Windows DLLs' do (tests/test_windows.py).
 
 Needs aarch64-linux-gnu-gcc and qemu-aarch64 (scripts/setup-cross.sh installs them). Without them
 the tests are skipped, except where CI=true or CARTPOLE_REQUIRE_AARCH64=1 (scripts/test.sh sets it),
@@ -43,10 +47,12 @@ import build  # noqa: E402  (build.MODELS: every model of the build)
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"
+SWING = ROOT / "tests" / "c" / "cs_swing.c"
 GCC = cross.AARCH64_LINUX.prefix + "gcc"
 FOLDER = "aarch64-linux"
 MODELS = [model.identifier for model in build.MODELS]
 RUN_CASES = [identifier for version, identifier in CASES if version == "fmi3"]
+PLANTS = [model.identifier for model in build.MODELS if model.needs_cvode]   # those with CVODE inside
 TOLERANCE = 1e-11   # as the Windows DLLs (tests/test_windows.py)
 EM_AARCH64 = 183    # the ELF machine number of AArch64 (the ELF for the Arm 64-bit Architecture ABI)
 
@@ -93,15 +99,27 @@ def extracted(toolchain, tmp_path_factory) -> dict[str, Path]:
     return out
 
 
+def _compile_both(source: Path, out: Path) -> tuple[Path, Path]:
+    """source compiled for this machine and cross-compiled for aarch64."""
+    flags = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{FMI_HEADERS}"]
+    native, emulated = out / source.stem, out / f"{source.stem}.aarch64"
+    subprocess.run(["cc", *flags, str(source), "-o", str(native), "-ldl"], check=True)
+    subprocess.run([GCC, *flags, str(source), "-o", str(emulated), "-ldl"], check=True)
+    return native, emulated
+
+
 @pytest.fixture(scope="module")
 def drivers(toolchain, tmp_path_factory) -> tuple[Path, Path]:
-    """win_driver.c compiled for this machine and cross-compiled for aarch64."""
-    out = tmp_path_factory.mktemp("driver")
-    flags = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Wpedantic", "-Werror", f"-I{FMI_HEADERS}"]
-    native, emulated = out / "win_driver", out / "win_driver.aarch64"
-    subprocess.run(["cc", *flags, str(DRIVER), "-o", str(native), "-ldl"], check=True)
-    subprocess.run([GCC, *flags, str(DRIVER), "-o", str(emulated), "-ldl"], check=True)
-    return native, emulated
+    return _compile_both(DRIVER, tmp_path_factory.mktemp("driver"))
+
+
+@pytest.fixture(scope="module")
+def swings(toolchain, tmp_path_factory) -> tuple[Path, Path]:
+    return _compile_both(SWING, tmp_path_factory.mktemp("swing"))
+
+
+def _emulated(program: Path) -> list[str]:
+    return [cross.QEMU_AARCH64, "-L", str(cross.AARCH64_SYSROOT), str(program)]
 
 
 def _elf_header(path: Path) -> tuple[bytes, int, int]:
@@ -159,7 +177,7 @@ def test_aarch64_binary_under_qemu_matches_linux(identifier, extracted, drivers,
 
     # x86_64 saves its state; aarch64 saves its own and restores x86_64's; x86_64 restores aarch64's
     a = on_x86(*([x86_state] if plant else []))
-    b = run([cross.QEMU_AARCH64, "-L", str(cross.AARCH64_SYSROOT), str(emulated)], so,
+    b = run(_emulated(emulated), so,
             *([arm_state, x86_state] if plant else []), timeout=900)
     assert a.keys() | ({"restored_final 10"} if plant else set()) == b.keys() and len(a) > 10
     assert a["failures"] == b["failures"] == ["0"]
@@ -199,3 +217,44 @@ def test_aarch64_binary_under_qemu_matches_linux(identifier, extracted, drivers,
         compare(key, values, b[key])
     print(f"aarch64 vs x86_64, {identifier}: largest difference {worst:.3g}")
     assert worst <= TOLERANCE, f"largest difference {worst:.3g} ({identifier})"
+
+
+def _swing(command: list[str], library: Path, md, integrator: int) -> list[list[float]]:
+    """The states at 1, 2, ... 10 s of cs_swing's run (time first)."""
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    states = [d.variable.derivative.name for d in md.derivatives]
+    done = subprocess.run([*command, str(library), md.instantiationToken, str(vr["integrator"]), str(integrator),
+                           *[str(vr[name]) for name in states]], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout + done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[-1] == "failures 0", lines[-1]
+    rows = [[float(v) for v in line.split()[1:]] for line in lines[:-1]]
+    assert [row[0] for row in rows] == list(range(1, 11)) and all(len(row) == 1 + len(states) for row in rows)
+    return rows
+
+
+@pytest.mark.parametrize("identifier", PLANTS)
+def test_cs_swing_under_qemu_matches_linux_with_either_integrator(identifier, extracted, swings):
+    native, emulated = swings
+    root = extracted[identifier]
+    md = read_model_description(str(_fmu(identifier)))
+    assert md.derivatives, f"{identifier} has no continuous states"
+    integrators = {item.name: int(item.value) for item in
+                   next(v for v in md.modelVariables if v.name == "integrator").declaredType.items}
+    x86 = root / "binaries" / "x86_64-linux" / f"{identifier}.so"
+    so = root / "binaries" / FOLDER / f"{identifier}.so"
+    results = {}
+    for name in ("explicit", "cvode"):
+        a = _swing([str(native)], x86, md, integrators[name])
+        b = _swing(_emulated(emulated), so, md, integrators[name])
+        worst = max(abs(u - v) / max(1.0, abs(u)) for p, q in zip(a, b) for u, v in zip(p, q))
+        print(f"aarch64 vs x86_64, {identifier} 10 s swing, {name}: largest difference {worst:.3g}")
+        assert worst <= TOLERANCE, f"largest difference {worst:.3g} ({identifier}, {name})"
+        results[name] = a
+    # a swing, not a rest: the pendulum left its start by more than a radian
+    q2 = [row[2] for row in results["explicit"]]
+    assert max(q2) - min(q2) > 1.0, q2
+    # two integrators ran (CVODE is not the default one under another name) on the same problem:
+    # they differ, by no more than their tolerances allow
+    gap = max(abs(u - v) for p, q in zip(results["explicit"], results["cvode"]) for u, v in zip(p[1:], q[1:]))
+    assert 0.0 < gap < 1e-3, gap
