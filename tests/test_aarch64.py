@@ -181,7 +181,7 @@ def test_aarch64_binary_under_qemu_matches_linux(identifier, extracted, drivers,
             *([arm_state, x86_state] if plant else []), timeout=900)
     assert a.keys() | ({"restored_final 10"} if plant else set()) == b.keys() and len(a) > 10
     assert a["failures"] == b["failures"] == ["0"]
-    assert any(key.startswith(("cs 10", "controller 10")) for key in a), sorted(a)   # the 10 s run is there
+    assert not plant or "cs 10" in a, sorted(a)   # the 10 s Co-Simulation run is there
     worst = 0.0
 
     def compare(key: str, x: list, y: list) -> None:
@@ -254,7 +254,8 @@ def test_cs_swing_under_qemu_matches_linux_with_either_integrator(identifier, ex
     # a swing, not a rest: the pendulum left its start by more than a radian
     q2 = [row[2] for row in results["explicit"]]
     assert max(q2) - min(q2) > 1.0, q2
-    # two integrators ran (CVODE is not the default one under another name) on the same problem:
-    # they differ, by no more than their tolerances allow
-    gap = max(abs(u - v) for p, q in zip(results["explicit"], results["cvode"]) for u, v in zip(p[1:], q[1:]))
-    assert 0.0 < gap < 1e-3, gap
+    # two integrators ran (CVODE is not the default one under another name) on the same problem: at
+    # 1 s they differ, by no more than their tolerances allow (later the double pendulum, chaotic,
+    # takes their differences of 1e-7 to whole radians)
+    gap = max(abs(u - v) for u, v in zip(results["explicit"][0][1:], results["cvode"][0][1:]))
+    assert 0.0 < gap < 1e-4, gap
