@@ -39,6 +39,7 @@ from conftest import DIST, ROOT
 
 sys.path.insert(0, str(ROOT / "tools"))
 import cross  # noqa: E402  (tools/cross.py: the cross compiler, readelf's views of a binary)
+from test_fmi3 import FMI3_HEADER, header_functions  # noqa: E402  (the API as fmi3Functions.h declares it)
 from test_fmu_state import parse_state  # noqa: E402  (the documented FMU state format)
 from test_windows import CASES, PLANT_STATES, _arguments, _parse  # noqa: E402  (win_driver.c's cases)
 
@@ -137,14 +138,36 @@ def test_every_fmi3_fmu_carries_a_self_contained_aarch64_binary(identifier, extr
     assert so.exists(), f"{_fmu(identifier)} has no {FOLDER} binary"
     # ELFCLASS64, little-endian; ET_DYN (a shared object); AArch64
     assert _elf_header(so) == (b"\x02\x01", 3, EM_AARCH64)
+    # every function fmi3Functions.h declares and nothing else, as the x86_64 binary of the same FMU
     exported = cross.elf_exports(so)
-    assert len(exported) == 75 and all(s.startswith("fmi3") for s in exported), exported
-    # the same API as the x86_64 binary of the same FMU, function for function
+    assert set(exported) == header_functions(FMI3_HEADER, "fmi3") and len(exported) == 75, exported
     x86 = root / "binaries" / "x86_64-linux" / f"{identifier}.so"
     assert _elf_header(x86)[2] == 62   # EM_X86_64: readelf reads both machines' files
     assert exported == cross.elf_exports(x86)
     needed = cross.elf_needed(so)
     assert "libc.so.6" in needed and set(needed) <= {"libc.so.6", "libm.so.6"}, needed
+
+
+def test_the_build_check_refuses_what_an_fmu_must_not_ship(extracted, tmp_path):
+    """tools/cross.py's check of every aarch64 binary build.py makes: another machine's binary, an
+    exported helper, a library beyond libc and libm (libgcc_s) and a binary without the API are
+    each refused."""
+    x86 = extracted["CartPole"] / "binaries" / "x86_64-linux" / "CartPole.so"
+    with pytest.raises(cross.CrossError, match="not an aarch64 shared object"):
+        cross.check_aarch64_so(x86, "fmi3")
+    api, helper = tmp_path / "api.c", tmp_path / "helper.c"
+    api.write_text('const char *fmi3GetVersion(void) { return "3.0"; }\n')
+    helper.write_text("int helper(void) { return 1; }\n")
+    exporting, needing, empty = tmp_path / "exporting.so", tmp_path / "needing.so", tmp_path / "empty.so"
+    subprocess.run([GCC, "-shared", "-fPIC", str(api), str(helper), "-o", str(exporting)], check=True)
+    with pytest.raises(cross.CrossError, match="other than the FMI API: .'helper'"):
+        cross.check_aarch64_so(exporting, "fmi3")
+    subprocess.run([GCC, "-shared", "-fPIC", "-Wl,--no-as-needed", str(api), "-o", str(needing), "-lgcc_s"], check=True)
+    with pytest.raises(cross.CrossError, match="needs .'libgcc_s.so.1'"):
+        cross.check_aarch64_so(needing, "fmi3")
+    subprocess.run([GCC, "-shared", "-fPIC", "-fvisibility=hidden", str(api), "-o", str(empty)], check=True)
+    with pytest.raises(cross.CrossError, match="exports no fmi3 function"):
+        cross.check_aarch64_so(empty, "fmi3")
 
 
 @pytest.mark.parametrize("identifier", MODELS)

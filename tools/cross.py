@@ -291,8 +291,10 @@ def check_aarch64_so(binary: Path, api: str) -> None:
         raise CrossError(f"{binary.name} is {machine}, not an aarch64 shared object")
     exported = elf_exports(binary)
     foreign = [s for s in exported if not s.startswith(api)]
-    if foreign or not exported:
+    if foreign:
         raise CrossError(f"{binary.name} exports symbols other than the FMI API: {foreign[:10]}")
+    if not exported:
+        raise CrossError(f"{binary.name} exports no {api} function")
     needed = elf_needed(binary)
     bad = [lib for lib in needed if lib not in AARCH64_RUNTIME_LIBS]
     if bad:
