@@ -36,9 +36,10 @@ rm -f build/fuzz-probe build/fuzz-probe.c
 
 .venv/bin/python build.py --sanitize
 # the release build's own checks (its binary's dependencies, byte-identical and incremental rebuilds
-# of dist/, the cross-compiled Windows DLLs under wine) do not apply to the sanitized build
+# of dist/, the cross-compiled Windows DLLs under wine and aarch64 binaries under qemu) do not apply
+# to the sanitized build
 CARTPOLE_DIST=dist/sanitize .venv/bin/python tools/hardening.py run-sanitized build/sanitize/reports -- \
-    .venv/bin/python -m pytest -ra -p no:cacheprovider --ignore tests/test_windows.py \
+    .venv/bin/python -m pytest -ra -p no:cacheprovider --ignore tests/test_windows.py --ignore tests/test_aarch64.py \
     --deselect tests/test_interface.py::test_binary_needs_only_libc_and_libm \
     --deselect tests/test_interface.py::test_dist_equals_a_fresh_build \
     --deselect tests/test_interface.py::test_build_is_idempotent \
