@@ -77,7 +77,8 @@ def _fmu(identifier: str) -> Path:
 @pytest.fixture(scope="module")
 def toolchain():
     _require(shutil.which(GCC) is not None, f"{GCC} not found: run scripts/setup-cross.sh")
-    _require(shutil.which(cross.QEMU_AARCH64) is not None, f"{cross.QEMU_AARCH64} not found: run scripts/setup-cross.sh")
+    _require(shutil.which(cross.QEMU_AARCH64) is not None,
+             f"{cross.QEMU_AARCH64} not found: run scripts/setup-cross.sh (qemu-user)")
     _require((cross.AARCH64_SYSROOT / "lib" / "libc.so.6").exists(),
              f"no arm64 glibc in {cross.AARCH64_SYSROOT}: run scripts/setup-cross.sh (libc6-dev-arm64-cross)")
     if not all(_fmu(identifier).exists() for identifier in MODELS):

@@ -58,8 +58,6 @@ set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE ONLY)
 ALLOWED_DLL_IMPORTS = ("kernel32.dll", "msvcrt.dll", "api-ms-win-crt-")
 
 
-
-
 @dataclass(frozen=True)
 class Target:
     """A platform reached by a cross compiler."""
