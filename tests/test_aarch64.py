@@ -15,7 +15,9 @@ root), and compiled natively against the x86_64-linux binary of the same FMU:
 - tests/c/cs_swing.c swings each plant for 10 s in Co-Simulation from its default start, with the
   default integrator and with CVODE (the SUNDIALS cross-built into the aarch64 binary).
 
-The outputs agree to 1e-11, as the Windows DLLs' do (tests/test_windows.py).
+The outputs must agree to 1e-11, as the Windows DLLs' do (tests/test_windows.py); measured, they are
+bit-identical (no multiply-add is fused on either machine, and glibc's libm returned the same results
+on both in these runs).
 
 Needs aarch64-linux-gnu-gcc and qemu-aarch64 (scripts/setup-cross.sh installs them). Without them
 the tests are skipped, except where CI=true or CARTPOLE_REQUIRE_AARCH64=1 (scripts/test.sh sets it),
