@@ -21,11 +21,11 @@ command -v clang >/dev/null 2>&1 || { echo "[sanitize] error: clang is missing (
 # only the tests that run the build's C code: not those marked python_only (pyproject.toml: the
 # model descriptions, the packaging and the build's own checks, among them the byte-identical and
 # incremental rebuilds of dist/ and the binary's dependencies, which do not apply to the sanitized
-# build), nor the cross-compiled Windows DLLs under wine; on every core (pytest-xdist, a test
+# build), nor the cross-compiled Windows DLLs under wine and aarch64 binaries under qemu; on every core (pytest-xdist, a test
 # file's tests on one worker: scripts/test.sh)
 CARTPOLE_DIST=dist/sanitize .venv/bin/python tools/hardening.py run-sanitized build/sanitize/reports -- \
     .venv/bin/python -m pytest -ra -p no:cacheprovider -n "${CARTPOLE_TEST_WORKERS:-auto}" --dist loadfile \
-    -m "not python_only" --ignore tests/test_windows.py "$@" tests
+    -m "not python_only" --ignore tests/test_windows.py --ignore tests/test_aarch64.py "$@" tests
 
 if [ "${FUZZ_SECONDS:-60}" -gt 0 ]; then
     # every harness, each for its share of the seconds

@@ -13,8 +13,9 @@
 # are builds inside tests (the fresh copy, the source builds, ThreadSanitizer, the fuzzers).
 # Fails when any test fails or when no test ran at all (pytest exit code 5, as every non-zero
 # exit code, stops the script: set -e). The Windows tests (tests/test_windows.py) fail here, not
-# skip, when mingw-w64 or wine is missing (CARTPOLE_REQUIRE_WINDOWS=1), and so does the
-# documentation test in headless Chromium (tests/test_documentation.py) without chromium; so do the
+# skip, when mingw-w64 or wine is missing (CARTPOLE_REQUIRE_WINDOWS=1), the aarch64 tests
+# (tests/test_aarch64.py) when gcc-aarch64-linux-gnu or qemu-aarch64 is (CARTPOLE_REQUIRE_AARCH64=1),
+# and so does the documentation test in headless Chromium (tests/test_documentation.py) without chromium; so do the
 # tests of the outside FMI tools when ../shared/tools holds them (CARTPOLE_REQUIRE_TOOLS=1).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,7 +26,7 @@ if [ "${1:-}" = "--quick" ]; then
 fi
 bash scripts/setup.sh
 .venv/bin/python build.py
-export CARTPOLE_REQUIRE_WINDOWS=1 CARTPOLE_REQUIRE_CHROMIUM=1
+export CARTPOLE_REQUIRE_WINDOWS=1 CARTPOLE_REQUIRE_AARCH64=1 CARTPOLE_REQUIRE_CHROMIUM=1
 # the outside FMI tools (OMSimulator, the FMU Compliance Checker, fmusim) where a CI machine keeps
 # them: on PATH, and their tests (tests/outside_tools.py) then fail instead of skipping without them
 if [ -d ../shared/tools ]; then
