@@ -5,7 +5,7 @@ examples/engines/ read them back.
 A new loop is one more `Loop` here: its plant and controller (model identifiers of the build's
 MODELS), their start values, its step; its SystemStructure.ssd is generated from that and from
 the two FMUs (connections by equal names). Both loops here keep their committed, commented .ssd.
-Each loop names when it counts as caught (`catch`, a tools/upright.py CatchCriterion): every
+Each loop names when it counts as caught (`catch`, a cartpole_fmu/upright.py CatchCriterion): every
 runner and test reads it from here.
 """
 

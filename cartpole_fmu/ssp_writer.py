@@ -44,7 +44,7 @@ class Loop:
     stop_time: float = 10.0
     description: str = ""
     ssd: Path | None = None          # a committed SystemStructure.ssd to package as it is; None: generated
-    catch: object = None             # when the loop counts as caught (tools/upright.py's CatchCriterion)
+    catch: object = None             # when the loop counts as caught (cartpole_fmu/upright.py's CatchCriterion)
 
     @property
     def archive(self) -> str:

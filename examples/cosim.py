@@ -81,7 +81,7 @@ def time_grid(t0: float, step: float, steps: int) -> np.ndarray:
 
 
 def catch_time(result: np.ndarray, prefix: str = "plant.", criterion=None) -> float | None:
-    """The first time from which the loop's catch criterion (tools/loops.py: the cart-pole's
+    """The first time from which the loop's catch criterion (cartpole_fmu/loops.py: the cart-pole's
     |wrap(q2)| < 0.02 rad and |qd2| < 0.05 rad/s, the double pendulum's both angles within
     0.01 rad) holds to the end of the result; None when it does not hold at the last row. Without
     `criterion`, the loop is the one the result's columns come from (loops.criterion_for)."""

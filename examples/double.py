@@ -41,7 +41,7 @@ STATE = ("q1", "q2", "q3", "qd1", "qd2", "qd3")
 
 
 def settle_time(result: np.ndarray) -> float | None:
-    """The first time from which the loop's catch criterion holds to the end (tools/loops.py:
+    """The first time from which the loop's catch criterion holds to the end (cartpole_fmu/loops.py:
     both angles within 0.01 rad, the criterion examples/cosim.py prints for this loop too)."""
     return DOUBLE_POLE_LOOP.catch.catch_time(result)
 

@@ -11,7 +11,8 @@ CARTPOLE_REQUIRE_TOOLS=1 (scripts/test.sh sets it when it finds the tools and pu
 then the tests fail.
 
 The FMUs are whatever dist/ holds: FMI 2.0 in dist/*.fmu, FMI 3.0 in dist/fmi3/*.fmu, each with the
-interfaces its model description declares, so an FMU added to the build is covered as it appears.
+interfaces its model description declares, so an FMU added to the build is covered as it appears
+(the loops' container FMUs are tested in tests/test_container.py, see _fmus_in).
 Under scripts/test-sanitize.sh (CARTPOLE_DIST=dist/sanitize) the tools run the sanitized FMUs: the
 ASan runtime it preloads reaches the tools' processes too, and a report from one fails the run."""
 
@@ -29,6 +30,7 @@ import pytest
 import scipy.io
 from fmpy import read_model_description, simulate_fmu
 
+from cartpole_fmu.loops import LOOPS
 from conftest import DIST, _ensure_built
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,8 +87,13 @@ class Fmu:
 
 
 def _fmus_in(folder: Path, version: str) -> list[Fmu]:
+    """The FMUs this project compiles, in folder. The closed loops' container FMUs (dist/<loop>.fmu,
+    tools/container_fmu.py) are not among them: they run fmu-manipulation-toolbox's runtime, which
+    logs three messages of its own at every instantiation, so tests/test_container.py runs them in
+    the same three tools with that runtime's known messages allowed and nothing else."""
+    containers = {f"{loop.name}.fmu" for loop in LOOPS}
     found = []
-    for path in sorted(folder.glob("*.fmu")):
+    for path in sorted(p for p in folder.glob("*.fmu") if p.name not in containers):
         md = read_model_description(str(path), validate=False)
         interfaces = tuple(kind for kind, part in (("me", md.modelExchange), ("cs", md.coSimulation)) if part)
         found.append(Fmu(path, version, path.stem, interfaces))

@@ -25,7 +25,6 @@ where they fail."""
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import shutil
 import struct
@@ -42,7 +41,7 @@ from conftest import DIST, ROOT
 import build  # build.py: build.MODELS, every model of the build
 import cross  # tools/cross.py: the cross compiler, readelf's views of a binary
 from fmi3_support import FMI3_HEADER, header_functions  # the API as fmi3Functions.h declares it
-from fmu_state_support import parse_state  # the documented FMU state format
+from driver_runs import largest_difference  # what the Windows and aarch64 runs compare alike
 from test_windows import CASES, _arguments, _parse  # win_driver.c's cases
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
@@ -202,43 +201,7 @@ def test_aarch64_binary_under_qemu_matches_linux(identifier, extracted, drivers,
     a = on_x86(*([f"save={x86_state}"] if plant else []))
     b = run(_emulated(emulated), so,
             *([f"save={arm_state}", f"load={x86_state}"] if plant else []), timeout=900)
-    assert a.keys() | ({"restored_final 10"} if plant else set()) == b.keys() and len(a) > 10
-    assert a["failures"] == b["failures"] == ["0"]
-    assert not plant or "cs 10" in a, sorted(a)   # the 10 s Co-Simulation run is there
-    worst = 0.0
-
-    def compare(key: str, x: list, y: list) -> None:
-        nonlocal worst
-        assert len(x) == len(y) > 0, key
-        for u, v in zip(map(float, x), map(float, y)):
-            worst = max(worst, abs(u - v) / max(1.0, abs(u)))
-
-    if plant:
-        assert a["state_round_trip"] == b["state_round_trip"] == ["identical"]
-        assert x86_state.read_bytes().hex() == a["state_hex"][0]
-        assert arm_state.read_bytes().hex() == b["state_hex"][0]
-        saved = {"x86_64": parse_state(x86_state.read_bytes()), "aarch64": parse_state(arm_state.read_bytes())}
-        # as between Linux and Windows (tests/test_windows.py): the step-size heuristics cancel most
-        # digits, so a last-bit difference of libm shows there first; everything else is equal
-        heuristics = ("integrator_step", "integrator_error", "stiff_hits", "nonstiff_hits")
-        fields = [f.name for f in dataclasses.fields(saved["x86_64"]) if f.name not in ("reals", "crc", *heuristics)]
-        for field in fields:
-            assert getattr(saved["x86_64"], field) == getattr(saved["aarch64"], field), field
-        for field in heuristics[:2]:
-            u, v = getattr(saved["x86_64"], field), getattr(saved["aarch64"], field)
-            assert u > 0 and abs(u - v) <= 1e-3 * u, (field, u, v)
-        compare("state reals", saved["x86_64"].reals, saved["aarch64"].reals)
-        # aarch64, restored from x86_64's bytes, goes on to 10 s as x86_64 did from its own, and back
-        compare("restored_final (aarch64 from x86_64's state)", a["cs 10"], b["restored_final 10"])
-        c = on_x86(f"load={arm_state}")
-        compare("restored_final (x86_64 from aarch64's state)", b["cs 10"], c["restored_final 10"])
-    for key, values in a.items():
-        if key.startswith(("state_", "failures")):
-            continue
-        if key.startswith("integers"):
-            assert values == b[key], key   # a mode: integers agree exactly
-            continue
-        compare(key, values, b[key])
+    worst = largest_difference(a, b, plant, x86_state, arm_state, lambda: on_x86(f"load={arm_state}"))
     print(f"aarch64 vs x86_64, {identifier}: largest difference {worst:.3g}")
     assert worst <= TOLERANCE, f"largest difference {worst:.3g} ({identifier})"
 

@@ -1,7 +1,7 @@
 """Each closed loop as one FMU: dist/CartPoleLoop.fmu and dist/CartDoublePoleLoop.fmu, the
 container of fmu-manipulation-toolbox built from the loop's SSP (tools/container_fmu.py).
 
-Against the SSP's own text (read here with ElementTree, not with tools/ssp.py): the container's
+Against the SSP's own text (read here with ElementTree, not with cartpole_fmu/ssp.py): the container's
 parameters and their start values, its outputs (the plant's states, the controller's outputs).
 Against the FMPy master of the SSP (examples/cosim.py) with the container's coupling (Jacobi:
 every FMU steps from the values of the previous communication point): the same trajectory to
@@ -238,7 +238,7 @@ def test_a_shared_parameter_sets_both_fmus(containers, masters):
 
 def run_slave(fmu: Path, unzipdir: Path) -> tuple[list[str], list[tuple[int, str]]]:
     """A 12 s run of the container on FMPy's FMU2Slave with this project's callbacks
-    (tools/fmi_logging.py): the status of every call (but fmi2Instantiate's, an instance) and
+    (cartpole_fmu/fmi_logging.py): the status of every call (but fmi2Instantiate's, an instance) and
     the messages the instance logged, (status, text)."""
     from fmpy import extract
     from fmpy.fmi2 import FMU2Slave

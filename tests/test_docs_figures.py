@@ -157,7 +157,9 @@ def test_links_resolve(page):
 
 
 def test_nothing_points_outside_the_repository():
-    """Code, comments and docs cite the repository's own docs, not a SPEC.md or ../shared."""
+    """Code, comments and docs cite the repository's own docs, not a SPEC.md or ../shared; only the
+    scripts and tests that run the outside FMI tools name the folder where CI keeps them
+    (../shared/tools: scripts/test.sh puts them on PATH, tests/outside_tools.py says where to find them)."""
     try:
         files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
                                check=True).stdout.split()
@@ -173,7 +175,8 @@ def test_nothing_points_outside_the_repository():
         except UnicodeDecodeError:
             continue
         for number, line in enumerate(text.splitlines(), 1):
-            if "SPEC.md" in line or "../shared" in line:
+            tools_folder = "../shared/tools" in line and name.startswith(("scripts/", "tests/", ".ci/"))
+            if "SPEC.md" in line or ("../shared" in line and not tools_folder):
                 hits.append(f"{name}:{number}: {line.strip()}")
     assert hits == [], "\n".join(hits)
 

@@ -376,7 +376,7 @@ def test_loop_balances_as_required(runs, runner):
 
 @pytest.mark.parametrize("runner", ["fmpy-gauss-seidel", "fmpy-jacobi", "libcosim", "ecos"])
 def test_catch_time_is_the_loops_criterion(runs, runner):
-    """Every runner's catch time is the double loop's one criterion (tools/loops.py): the first
+    """Every runner's catch time is the double loop's one criterion (cartpole_fmu/loops.py): the first
     sample from which both wrapped angles stay within 0.01 rad, computed here from the columns."""
     r = runs[runner]
     angles = np.max(np.abs((np.stack([r["plant.q2"], r["plant.q3"]]) + np.pi) % (2 * np.pi) - np.pi), axis=0)
@@ -456,7 +456,7 @@ def test_cosim_command_line_runs_the_double_loop(double_ssp, tmp_path):
     caught = re.search(r"^FMPy master \(gauss-seidel\): caught upright at t = ([0-9.]+) s, max \|q1\| = 0\.170 m, "
                        r"max \|tau1\| = 14\.41[0-9] N.*; caught: both angles within 0\.01 rad$", done.stdout, re.M)
     assert caught, done.stdout
-    # the loop's one criterion (tools/loops.py): the time examples/double.py prints for the same run
+    # the loop's one criterion (cartpole_fmu/loops.py): the time examples/double.py prints for the same run
     assert float(caught.group(1)) == pytest.approx(1.74, abs=0.005)
     header = out.read_text().splitlines()[0].split(",")
     assert {f"plant.{n}" for n in STATE} | {"controller.tau1", "plant.tau3"} <= set(header)

@@ -87,7 +87,7 @@ def _variant(tmp_path: Path, old: str, new: str) -> Path:
 @pytest.mark.parametrize("old, new, fragment", [
     ('<ModelExchange modelIdentifier="CartPole"', '<ModelExchange modelIdentifier="CartPole" fancyFlag="true"',
      "fancyFlag"),
-    ('<Real unit="kg" start="1.0"/>', '<Real unit="kg" start="1.0" wobble="2"/>', "wobble"),
+    ('<Real min="0" unit="kg" start="1.0"/>', '<Real min="0" unit="kg" start="1.0" wobble="2"/>', "wobble"),
     ('<UnitDefinitions>', '<TypeDefinitions><SimpleType name="T"><Real/></SimpleType></TypeDefinitions>'
                           '<UnitDefinitions>', "TypeDefinitions"),
 ])

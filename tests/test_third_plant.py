@@ -66,8 +66,7 @@ VARIABLES = [
 VR = {name: k for k, (name, *_) in enumerate(VARIABLES)}
 
 
-def model_description(source_files: list[str]) -> str:
-    files = "".join(f'      <File name="{f}"/>\n' for f in source_files)
+def model_description() -> str:
     variables = ""
     for vr, (name, causality, variability, initial, start, extra) in enumerate(VARIABLES):
         init = f' initial="{initial}"' if initial else ""
@@ -82,10 +81,7 @@ def model_description(source_files: list[str]) -> str:
 <fmiModelDescription fmiVersion="2.0" modelName="Pendulum" guid="{{5b0c2f4e-3c0e-4f59-9a51-2d4f0c1b7a11}}"
   variableNamingConvention="structured" numberOfEventIndicators="0">
   <ModelExchange modelIdentifier="Pendulum" completedIntegratorStepNotNeeded="true"
-    providesDirectionalDerivative="true">
-    <SourceFiles>
-{files}    </SourceFiles>
-  </ModelExchange>
+    providesDirectionalDerivative="true"/>
   <LogCategories>
     <Category name="logStatusError"/>
   </LogCategories>
@@ -108,18 +104,16 @@ def pendulum(tmp_path_factory):
     """The pendulum's unzipped FMU (its XML and linux64 binary), built in the test's own folder."""
     import fmu_build
     from buildconfig import ModelBuild
-    from codegen import generate
 
     folder = tmp_path_factory.mktemp("pendulum")
     build = build_module()
     cartpole = build.configure().model("CartPole")
-    # the framework's, the mechanics' and the chain plant's sources that CartPole lists, then the pendulum's
-    listed = generate(cartpole.xml, folder / "probe").source_files
-    framework = [f for f in listed if f not in ("cartpole_chain.c", "cartpole_model.c", "model_variables.c")]
     (folder / "pendulum_chain.c").write_text(JOINT_LIST)
     (folder / "pendulum_model.c").write_text(VARIABLE_TABLE)
     xml = folder / "modelDescription.xml"
-    xml.write_text(model_description([*framework, "pendulum_chain.c", "pendulum_model.c", "model_variables.c"]))
+    xml.write_text(model_description())
+    # the framework's, the mechanics' and the chain plant's folders, then the pendulum's own: the build
+    # compiles every C file of them (ModelBuild.sources)
     model = ModelBuild(identifier="Pendulum", xml=xml, doc_template=cartpole.doc_template, needs_cvode=False,
                        source_dirs=[SRC / "framework", SRC / "fmi2", SRC / "mechanics", SRC / "chain_plant", folder])
     config = build.configure().variant(models=(model,), build_dir=folder / "build", dist=folder / "dist")

@@ -16,7 +16,6 @@ where they fail."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import shutil
@@ -31,7 +30,7 @@ from fmpy import read_model_description
 from conftest import DIST, ROOT, build_module
 
 import cross  # tools/cross.py: the DLL checks
-from fmu_state_support import parse_state  # the documented FMU state format
+from driver_runs import largest_difference  # what the Windows and aarch64 runs compare alike
 
 FMI_HEADERS = Path(__import__("fmpy").__file__).parent / "c-code"
 DRIVER = ROOT / "tests" / "c" / "win_driver.c"
@@ -194,47 +193,6 @@ def test_windows_binary_under_wine_matches_linux(version, identifier, extracted,
                               *files], capture_output=True, text=True, timeout=600, env=_wine_env())
     assert windows.returncode == 0, windows.stdout + windows.stderr
     b = _parse(windows.stdout.replace("\r", ""))
-    assert a.keys() | ({"restored_final 10"} if plant else set()) == b.keys() and len(a) > 10
-    assert a["failures"] == b["failures"] == ["0"]
-    worst = 0.0
-
-    def compare(key: str, x: list, y: list) -> None:
-        nonlocal worst
-        assert len(x) == len(y) > 0, key
-        for u, v in zip(map(float, x), map(float, y)):
-            worst = max(worst, abs(u - v) / max(1.0, abs(u)))
-
-    if plant:
-        assert a["state_round_trip"] == b["state_round_trip"] == ["identical"]
-        # the portable format: the states at 5 s have the same layout, header and integers on both,
-        # their Real values (the result of 500 integrator steps) agree as the outputs do
-        assert linux_state.read_bytes().hex() == a["state_hex"][0]
-        assert windows_state.read_bytes().hex() == b["state_hex"][0]
-        assert int(a["state_bytes"][0]) == linux_state.stat().st_size > 100
-        saved = {"Linux": parse_state(linux_state.read_bytes()), "Windows": parse_state(windows_state.read_bytes())}
-        # the integrator's step-size proposal, its controller's last error and the stiffness test's
-        # counters come from estimates that cancel most digits (the difference of two solutions,
-        # of two stages): the platforms' libm differences of 1e-16 show there as ~1e-5 relative, or
-        # as a counter reset on one platform and not the other; they steer only step sizes and warnings
-        heuristics = ("integrator_step", "integrator_error", "stiff_hits", "nonstiff_hits")
-        fields = [f.name for f in dataclasses.fields(saved["Linux"]) if f.name not in ("reals", "crc", *heuristics)]
-        for field in fields:
-            assert getattr(saved["Linux"], field) == getattr(saved["Windows"], field), field
-        for field in heuristics[:2]:
-            u, v = getattr(saved["Linux"], field), getattr(saved["Windows"], field)
-            assert u > 0 and abs(u - v) <= 1e-3 * u, (field, u, v)
-        assert all(getattr(saved[p], "stiff_hits") < 15 for p in saved)  # neither found the swing stiff
-        compare("state reals", saved["Linux"].reals, saved["Windows"].reals)
-        # the DLL, restored from Linux's bytes, goes on to 10 s as Linux did from its own
-        compare("restored_final (DLL from Linux's state)", a["cs 10"], b["restored_final 10"])
-        c = on_linux(f"load={windows_state}")
-        compare("restored_final (Linux from the DLL's state)", b["cs 10"], c["restored_final 10"])
-        assert {k: v for k, v in c.items() if k != "restored_final 10"} == a   # the same run again
-    for key, values in a.items():
-        if key.startswith(("state_", "failures")):
-            continue
-        if key.startswith("integers"):
-            assert values == b[key], key   # a mode: integers agree exactly
-            continue
-        compare(key, values, b[key])
+    worst = largest_difference(a, b, plant, linux_state, windows_state,
+                               lambda: on_linux(f"load={windows_state}"))
     assert worst <= TOLERANCE, f"largest difference {worst:.3g} ({version} {identifier})"

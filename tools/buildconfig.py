@@ -25,7 +25,7 @@ ALLOWED_RUNTIME_LIBS = frozenset({"libc.so.6", "libm.so.6", "linux-vdso.so.1", "
 # the variable table tools/codegen.py generates from the XML, compiled with the sources
 GENERATED_SOURCE = "model_variables.c"
 # SUNDIALS cannot travel as source: a source build compiles CVODE's stand-in, the shipped binaries
-# the integrator in its place (portability.binary_sources)
+# the integrator in its place (fmi3_packaging.binary_sources)
 CVODE_INTEGRATOR = "ode_cvode.c"
 CVODE_STAND_IN = "ode_cvode_unavailable.c"
 

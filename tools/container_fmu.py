@@ -6,7 +6,7 @@ its own prebuilt runtime: it instantiates the embedded FMUs, moves the values of
 every communication point and steps them all over the container's fixed step (its parallel mode:
 every FMU steps from the values of the previous point, the Jacobi coupling of libcosim and of
 `examples/cosim.py --coupling jacobi`). What to wrap and how is a description (JSON here),
-which `assembly` writes from the SSP as loaded by tools/ssp.py, so every loop of tools/loops.py
+which `assembly` writes from the SSP as loaded by cartpole_fmu/ssp.py, so every loop of cartpole_fmu/loops.py
 gets its container with nothing written by hand:
 
 - the embedded FMUs are the SSP's own resources, named after their components (plant.fmu,
@@ -27,7 +27,7 @@ The toolbox stamps the clock's date, a random GUID, the user's name and a licens
 `reproducible` replaces them (the date of tools/provenance.py, a GUID derived from the rest of
 the archive, no author or license: the embedded FMUs declare none), writes the description of
 the SSP's system, adds the license of the toolbox's runtime (BSD-2-Clause), and packs the archive with
-tools/archive.py, so two builds of the same SSP give the same bytes. It also gives the container's
+cartpole_fmu/archive.py, so two builds of the same SSP give the same bytes. It also gives the container's
 variables the units of what they carry (the toolbox copies none) and declares its outputs
 `initial="calculated"`: their values come from the embedded FMUs at initialization, not from the
 start values the toolbox copies from the plant's XML (q2 = 0.1).
@@ -305,7 +305,7 @@ def up_to_date(loop, dist_dir: Path | str, work_dir: Path | str) -> bool:
 
 
 def build_container(loop, dist_dir: Path | str, work_dir: Path | str) -> Path:
-    """dist_dir/<loop>.fmu from dist_dir/<loop>.ssp (tools/ssp_writer.py writes it first); skipped
+    """dist_dir/<loop>.fmu from dist_dir/<loop>.ssp (cartpole_fmu/ssp_writer.py writes it first); skipped
     when the container there is the one the same inputs made (_key, kept in work_dir/<loop>.key
     with the container's SHA-256: a container changed by hand is built again)."""
     dist, work = Path(dist_dir), Path(work_dir) / loop.name
