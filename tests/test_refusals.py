@@ -90,13 +90,23 @@ def make(fmu_path, tmp_path_factory):
         md, unzipdir = _model(name, tmp_path_factory)
         fmu, log = instantiate(kind, md, unzipdir, name)
         created.append(fmu)
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        kept = [v.valueReference for v in md.modelVariables if v.type == "Real" and (
-            v.causality in ("parameter", "input") or (v.causality == "output" and v.initial == "exact"))]
-        return fmu, log, vr, kept
+        return (fmu, log, *_references(md, "Real"))
 
     yield make_
-    for fmu in created:
+    _free_all(created)
+
+
+def _references(md, real_type: str) -> tuple[dict[str, int], list[int]]:
+    """The value references by name, and those a refusal must leave alone: every Real (FMI 3.0:
+    Float64) parameter and input, and the states."""
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    kept = [v.valueReference for v in md.modelVariables if v.type == real_type and (
+        v.causality in ("parameter", "input") or (v.causality == "output" and v.initial == "exact"))]
+    return vr, kept
+
+
+def _free_all(instances) -> None:
+    for fmu in instances:
         try:
             fmu.freeInstance()
         except Exception:
@@ -215,17 +225,10 @@ def make3(tmp_path_factory):
         fmu.instantiate(loggingOn=True, logMessage=log)
         fmu._test_log = log
         created.append(fmu)
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        kept = [v.valueReference for v in md.modelVariables if v.type == "Float64" and (
-            v.causality in ("parameter", "input") or (v.causality == "output" and v.initial == "exact"))]
-        return fmu, log, vr, kept
+        return (fmu, log, *_references(md, "Float64"))
 
     yield make_
-    for fmu in created:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+    _free_all(created)
 
 
 def _status(call, *args) -> int:
