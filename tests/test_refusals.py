@@ -20,7 +20,7 @@ import math
 import pytest
 from fmpy import extract, read_model_description
 
-from conftest import DIST, instantiate
+from conftest import DIST, free_instances, instantiate, value_references
 from fmi2_raw import doubles, errors, raw, refs
 
 fmi2OK, fmi2Error = 0, 3
@@ -93,24 +93,15 @@ def make(fmu_path, tmp_path_factory):
         return (fmu, log, *_references(md, "Real"))
 
     yield make_
-    _free_all(created)
+    free_instances(created)
 
 
 def _references(md, real_type: str) -> tuple[dict[str, int], list[int]]:
     """The value references by name, and those a refusal must leave alone: every Real (FMI 3.0:
     Float64) parameter and input, and the states."""
-    vr = {v.name: v.valueReference for v in md.modelVariables}
     kept = [v.valueReference for v in md.modelVariables if v.type == real_type and (
         v.causality in ("parameter", "input") or (v.causality == "output" and v.initial == "exact"))]
-    return vr, kept
-
-
-def _free_all(instances) -> None:
-    for fmu in instances:
-        try:
-            fmu.freeInstance()
-        except Exception:
-            pass
+    return value_references(md), kept
 
 
 def _values(fmu, refs_):
@@ -228,7 +219,7 @@ def make3(tmp_path_factory):
         return (fmu, log, *_references(md, "Float64"))
 
     yield make_
-    _free_all(created)
+    free_instances(created)
 
 
 def _status(call, *args) -> int:
