@@ -159,6 +159,27 @@ C_Q1, C_Q2, C_QD1, C_QD2, C_TAU1, C_TAU2, ENERGY_ERROR, K_Q1, K_Q2, K_QD1, K_QD2
 C_OUTPUTS = [C_TAU1, C_TAU2, ENERGY_ERROR, K_Q1, K_Q2, K_QD1, K_QD2]
 C_ME = 0b000   # asks for Model Exchange: the controller has none, the harness starts in Co-Simulation
 
+def controller_life_cycle_seeds(q1: int, q2: int, tau1: int, tau2: int) -> dict[str, bytes]:
+    """The seeds every controller harness shares (its FMU state, instantiation, failing allocations,
+    calls and types), on the controller's value references of q1, q2, tau1 and tau2."""
+    return {
+        "state_mutated": bytes([CS_READY]) + fmu_state(0, 1) + fmu_state(3, 1)
+        + fmu_state(4, 2, 3, 0b11, 60, 130, *r("nan"), 20, 200, 1, 0, 0, 0, 30, 10, 99) + fmu_state(1, 2)
+        + get_real([tau1]) + step(0.01),
+        "instantiate_variants": bytes([C_ME]) + op(INSTANTIATE, 0b0000_0000, 0, slot=1)
+        + op(INSTANTIATE, 0b0100_0001, 3, 1, slot=1) + op(INSTANTIATE, 0b0000_1001, 0, slot=1)
+        + op(INSTANTIATE, 0b0000_0001, 0, slot=1) + op(FMU_STATE | 0x80, 0, 0) + op(FMU_STATE, 1, 0)
+        + op(FREE, slot=1),
+        "failing_allocations": bytes([CS_READY]) + op(FAIL_ALLOCATION, 0) + fmu_state(0, 0) + op(FAIL_ALLOCATION, 1)
+        + fmu_state(0, 1) + fmu_state(3, 1) + op(INSTANTIATE, 0b0100_0001, 2, 0, slot=1)
+        + op(FAIL_ALLOCATION, 0, slot=1) + op(RESET, slot=1),
+        "calls_and_types": bytes([CS_READY]) + op(CO_SIMULATION, 1, 2, q1, tau1, 1, r(0))
+        + op(CO_SIMULATION, 6, 0, q1, q2, 1, r(1.0)) + op(CO_SIMULATION, 7, 0, tau1, tau2, 1, r(0))
+        + op(MODEL_EXCHANGE, 0) + op(DIRECTIONAL, 1, 1, 0, tau1, q1, r(1.0)) + op(LOGGING, 2, 0, 3, 1)
+        + op(OTHER_TYPES, 1, 1, 0) + op(OTHER_TYPES, 2, 1, 0) + step(0.0) + step(-1.0) + step("nan"),
+    }
+
+
 CONTROLLER_SEEDS = {
     # hanging down at rest: the kick and the energy pump (swing-up mode)
     "swing_up": bytes([CS_READY]) + simulate([(0.0, 3.14159265358979, 0.0, 0.0)] * 3 + [(0.1, 3.0, 0.5, 1.0)], 9)
@@ -178,19 +199,7 @@ CONTROLLER_SEEDS = {
     + get_real([C_TAU1, ENERGY_ERROR]) + set_real([(C_Q2, 1e154), (C_QD2, -1e154)]) + step(0.01),
     "state_round_trip": bytes([CS_READY]) + simulate([(0.0, 3.0, 0.0, 0.0)], 4) + fmu_state(0, 0) + fmu_state(3, 0)
     + simulate([(0.0, 0.1, 0.0, 0.0)], 4) + fmu_state(1, 0) + fmu_state(5, 1) + fmu_state(2, 0),
-    "state_mutated": bytes([CS_READY]) + fmu_state(0, 1) + fmu_state(3, 1)
-    + fmu_state(4, 2, 3, 0b11, 60, 130, *r("nan"), 20, 200, 1, 0, 0, 0, 30, 10, 99) + fmu_state(1, 2)
-    + get_real([C_TAU1]) + step(0.01),
-    "instantiate_variants": bytes([C_ME]) + op(INSTANTIATE, 0b0000_0000, 0, slot=1)
-    + op(INSTANTIATE, 0b0100_0001, 3, 1, slot=1) + op(INSTANTIATE, 0b0000_1001, 0, slot=1)
-    + op(INSTANTIATE, 0b0000_0001, 0, slot=1) + op(FMU_STATE | 0x80, 0, 0) + op(FMU_STATE, 1, 0) + op(FREE, slot=1),
-    "failing_allocations": bytes([CS_READY]) + op(FAIL_ALLOCATION, 0) + fmu_state(0, 0) + op(FAIL_ALLOCATION, 1)
-    + fmu_state(0, 1) + fmu_state(3, 1) + op(INSTANTIATE, 0b0100_0001, 2, 0, slot=1)
-    + op(FAIL_ALLOCATION, 0, slot=1) + op(RESET, slot=1),
-    "calls_and_types": bytes([CS_READY]) + op(CO_SIMULATION, 1, 2, C_Q1, C_TAU1, 1, r(0))
-    + op(CO_SIMULATION, 6, 0, C_Q1, C_Q2, 1, r(1.0)) + op(CO_SIMULATION, 7, 0, C_TAU1, C_TAU2, 1, r(0))
-    + op(MODEL_EXCHANGE, 0) + op(DIRECTIONAL, 1, 1, 0, C_TAU1, C_Q1, r(1.0)) + op(LOGGING, 2, 0, 3, 1)
-    + op(OTHER_TYPES, 1, 1, 0) + op(OTHER_TYPES, 2, 1, 0) + step(0.0) + step(-1.0) + step("nan"),
+    **controller_life_cycle_seeds(q1=C_Q1, q2=C_Q2, tau1=C_TAU1, tau2=C_TAU2),
 }
 
 CONTROLLER_REGRESSIONS = {
@@ -225,19 +234,7 @@ DOUBLE_CONTROLLER_SEEDS = {
     "state_round_trip": bytes([CS_READY]) + simulate([(0.0, 0.2, -0.1, 0.0, 0.0, 0.0)], 4) + fmu_state(0, 0)
     + fmu_state(3, 0) + simulate([(0.0, 0.1, 0.0, 0.0, 0.0, 0.0)], 4) + fmu_state(1, 0) + fmu_state(5, 1)
     + fmu_state(2, 0),
-    "state_mutated": bytes([CS_READY]) + fmu_state(0, 1) + fmu_state(3, 1)
-    + fmu_state(4, 2, 3, 0b11, 60, 130, *r("nan"), 20, 200, 1, 0, 0, 0, 30, 10, 99) + fmu_state(1, 2)
-    + get_real([D_TAU1]) + step(0.01),
-    "instantiate_variants": bytes([C_ME]) + op(INSTANTIATE, 0b0000_0000, 0, slot=1)
-    + op(INSTANTIATE, 0b0100_0001, 3, 1, slot=1) + op(INSTANTIATE, 0b0000_1001, 0, slot=1)
-    + op(INSTANTIATE, 0b0000_0001, 0, slot=1) + op(FMU_STATE | 0x80, 0, 0) + op(FMU_STATE, 1, 0) + op(FREE, slot=1),
-    "failing_allocations": bytes([CS_READY]) + op(FAIL_ALLOCATION, 0) + fmu_state(0, 0) + op(FAIL_ALLOCATION, 1)
-    + fmu_state(0, 1) + fmu_state(3, 1) + op(INSTANTIATE, 0b0100_0001, 2, 0, slot=1)
-    + op(FAIL_ALLOCATION, 0, slot=1) + op(RESET, slot=1),
-    "calls_and_types": bytes([CS_READY]) + op(CO_SIMULATION, 1, 2, D_Q1, D_TAU1, 1, r(0))
-    + op(CO_SIMULATION, 6, 0, D_Q1, D_Q2, 1, r(1.0)) + op(CO_SIMULATION, 7, 0, D_TAU1, D_TAU2, 1, r(0))
-    + op(MODEL_EXCHANGE, 0) + op(DIRECTIONAL, 1, 1, 0, D_TAU1, D_Q1, r(1.0)) + op(LOGGING, 2, 0, 3, 1)
-    + op(OTHER_TYPES, 1, 1, 0) + op(OTHER_TYPES, 2, 1, 0) + step(0.0) + step(-1.0) + step("nan"),
+    **controller_life_cycle_seeds(q1=D_Q1, q2=D_Q2, tau1=D_TAU1, tau2=D_TAU2),
 }
 
 DOUBLE_CONTROLLER_REGRESSIONS = {
